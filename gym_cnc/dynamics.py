@@ -1,0 +1,292 @@
+"""The paper's torque-driven differential-drive robot (eqs. 2–3) and its integrator.
+
+State ``(x, y, theta, v, omega)``: position of the axle centre c [m], heading from the x-axis
+[rad], linear velocity [m/s] and angular velocity [rad/s]. Kinematics, eq. 2::
+
+    x' = v cos(theta),   y' = v sin(theta),   theta' = omega
+
+Dynamics, eq. 3 with the constraint force lambda eliminated by projecting on the heading
+(``shared/paper/NOTES.md`` §1)::
+
+    v'     = (tau_L + tau_R) / (M r)
+    omega' = L (tau_R - tau_L) / (2 I r)
+
+**Sign convention.** Eq. 3 as printed puts +L/2 on tau_L, so a larger *left* torque turns the
+robot counter-clockwise. This package uses the usual convention instead: a larger **right**
+torque turns it counter-clockwise (omega > 0). Everything here, the plots' wheel labels
+included, follows that one convention.
+
+**Disturbance** w(t) = (A_1 sin(f t), A_2 sin(f t)), by default A = 0.01 and f = 2 rad/s (the
+paper's w̄ = 0.01 sin 2t). The paper does not say where it enters; :class:`Disturbance` offers
+
+* ``"velocity"`` (default): an unmodelled *kinematic* disturbance added to the velocities that
+  move the pose, x' = (v + w_1) cos(theta), ..., theta' = omega + w_2; the velocity states
+  themselves are not changed;
+* ``"torque"``: added to the wheel torques, tau_L + w_1 and tau_R + w_2 (with equal components
+  it accelerates the robot by 2 A / (M r) ≈ 0.93 m/s² and does not turn it);
+* ``"none"``.
+
+**Integration.** The torque is held over one control period. With it held, v, omega and theta
+have closed forms (a quadratic in time plus, for the disturbance, a cosine); x and y are their
+integrals of v cos(theta) and v sin(theta), taken by Gauss–Legendre quadrature on ``panels``
+sub-intervals of the period. The same function serves plain floats (``xp=math``, the single
+environment) and numpy arrays (``xp=numpy``, the vector environment).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import ModuleType
+from typing import Any, Literal
+
+import numpy as np
+
+DisturbanceMode = Literal["velocity", "torque", "none"]
+DISTURBANCE_MODES: tuple[str, ...] = ("velocity", "torque", "none")
+
+
+def _require_positive(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotParams:
+    """Physical parameters of the robot. Defaults: the paper's §4 values.
+
+    Attributes:
+        mass: M, mass [kg] (paper: 0.65).
+        inertia: I, moment of inertia about the vertical axis through c [kg·m²] (paper: 0.36;
+            far too large for a 0.65 kg robot, but it is the paper's model).
+        wheel_base: L, distance between the two wheels [m] (paper: 0.105).
+        wheel_radius: r [m] (paper: 0.033).
+        torque_limit: largest torque magnitude per wheel [N·m]. The paper gives none. 0.25 N·m
+            allows an angular acceleration of 2 · 0.25 · L / (2 I r) ≈ 2.2 rad/s², enough to
+            reverse the lemniscate's peak reference turn rate (0.95 rad/s) in under one second
+            and to take the square's 90° corners within a few control periods, while one
+            saturated action held for Ts = 0.5 s cannot spin the robot faster than 1.1 rad/s.
+            The linear axis has far more authority (2 · 0.25 / (M r) ≈ 23 m/s²): the paper's
+            large I makes turning the limiting motion.
+        footprint_radius: radius of the disc used for collision and clearance [m]. 0.06 m
+            covers the Boe-Bot's chassis (about 0.11 m × 0.10 m) from its axle centre.
+    """
+
+    mass: float = 0.65
+    inertia: float = 0.36
+    wheel_base: float = 0.105
+    wheel_radius: float = 0.033
+    torque_limit: float = 0.25
+    footprint_radius: float = 0.06
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            _require_positive("RobotParams", field.name, getattr(self, field.name))
+
+    @property
+    def linear_gain(self) -> float:
+        """d v / dt per unit of summed wheel torque, 1 / (M r) [1/(kg·m)]."""
+        return 1.0 / (self.mass * self.wheel_radius)
+
+    @property
+    def angular_gain(self) -> float:
+        """d omega / dt per unit of torque difference, L / (2 I r) [1/(kg·m²)]."""
+        return self.wheel_base / (2.0 * self.inertia * self.wheel_radius)
+
+    def scaled(self, factor: float) -> RobotParams:
+        """The same robot with mass and inertia multiplied by ``factor`` (model mismatch)."""
+        return dataclasses.replace(self, mass=self.mass * factor, inertia=self.inertia * factor)
+
+
+@dataclasses.dataclass(frozen=True)
+class Disturbance:
+    """The additive disturbance w(t) = amplitude * sin(frequency * t) (paper §4, w̄).
+
+    Attributes:
+        mode: where it enters: ``"velocity"`` (v and omega of eq. 2), ``"torque"`` (tau_L and
+            tau_R of eq. 3) or ``"none"``.
+        amplitude: (A_1, A_2): [m/s, rad/s] in velocity mode, [N·m, N·m] in torque mode.
+        frequency: f [rad/s] (paper: 2).
+    """
+
+    mode: DisturbanceMode = "velocity"
+    amplitude: tuple[float, float] = (0.01, 0.01)
+    frequency: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.mode not in DISTURBANCE_MODES:
+            raise ValueError(
+                f"Disturbance.mode must be one of {DISTURBANCE_MODES}, got {self.mode!r}"
+            )
+        try:
+            amplitude = tuple(float(a) for a in self.amplitude)
+        except (TypeError, ValueError) as error:
+            raise TypeError(
+                f"Disturbance.amplitude must be two numbers, got {self.amplitude!r}"
+            ) from error
+        if len(amplitude) != 2 or not all(math.isfinite(a) for a in amplitude):
+            raise ValueError(
+                f"Disturbance.amplitude must be two finite numbers, got {self.amplitude!r}"
+            )
+        object.__setattr__(self, "amplitude", amplitude)
+        if not (isinstance(self.frequency, (int, float)) and math.isfinite(self.frequency)):
+            raise ValueError(
+                f"Disturbance.frequency must be a finite number [rad/s], got {self.frequency!r}"
+            )
+
+    @classmethod
+    def off(cls) -> Disturbance:
+        """No disturbance."""
+        return cls(mode="none", amplitude=(0.0, 0.0))
+
+    @property
+    def active(self) -> bool:
+        return self.mode != "none" and any(a != 0.0 for a in self.amplitude)
+
+    def value(self, t: float) -> tuple[float, float]:
+        """w(t) [units of ``mode``]."""
+        if not self.active:
+            return 0.0, 0.0
+        s = math.sin(self.frequency * t)
+        return self.amplitude[0] * s, self.amplitude[1] * s
+
+
+@dataclasses.dataclass(frozen=True)
+class Quadrature:
+    """Gauss–Legendre nodes and weights over one control period.
+
+    Attributes:
+        dt: the control period [s].
+        offsets: times of the nodes from the start of the period [s].
+        weights: quadrature weights [s] (they sum to ``dt``).
+    """
+
+    dt: float
+    offsets: tuple[float, ...]
+    weights: tuple[float, ...]
+
+    @classmethod
+    def make(cls, dt: float, panels: int = 1, nodes: int = 6) -> Quadrature:
+        """Composite Gauss–Legendre rule with ``panels`` sub-intervals of ``nodes`` nodes."""
+        _require_positive("Quadrature", "dt", dt)
+        if panels < 1 or nodes < 1:
+            raise ValueError(f"panels and nodes must be >= 1, got {panels} and {nodes}")
+        unit, unit_w = np.polynomial.legendre.leggauss(nodes)
+        h = dt / panels
+        offsets = [(p + 0.5 * (u + 1.0)) * h for p in range(panels) for u in unit]
+        weights = [0.5 * h * w for _ in range(panels) for w in unit_w]
+        return cls(dt=float(dt), offsets=tuple(offsets), weights=tuple(weights))
+
+
+def accelerations(
+    tau_left: Any, tau_right: Any, params: RobotParams
+) -> tuple[Any, Any]:
+    """Linear and angular acceleration from the wheel torques (reduced eq. 3).
+
+    Args:
+        tau_left, tau_right: wheel torques [N·m] (floats or arrays).
+        params: the robot.
+
+    Returns:
+        (v', omega') [m/s², rad/s²].
+    """
+    return (
+        (tau_left + tau_right) * params.linear_gain,
+        (tau_right - tau_left) * params.angular_gain,
+    )
+
+
+def inverse_dynamics(
+    accel_linear: Any, accel_angular: Any, params: RobotParams
+) -> tuple[Any, Any]:
+    """Wheel torques that produce the given accelerations (NOTES.md §1).
+
+    tau_L,R = (M r / 2) a_v ∓ (I r / L) a_omega, the inverse of :func:`accelerations`.
+
+    Returns:
+        (tau_L, tau_R) [N·m].
+    """
+    common = 0.5 * accel_linear / params.linear_gain
+    differential = 0.5 * accel_angular / params.angular_gain
+    return common - differential, common + differential
+
+
+def wheel_speeds(v: Any, omega: Any, params: RobotParams) -> tuple[Any, Any]:
+    """Wheel angular speeds (left, right) [rad/s] for body velocities (v, omega)."""
+    half = 0.5 * params.wheel_base * omega
+    return (v - half) / params.wheel_radius, (v + half) / params.wheel_radius
+
+
+def step(
+    state: tuple[Any, Any, Any, Any, Any],
+    torque: tuple[Any, Any],
+    t0: float,
+    params: RobotParams,
+    disturbance: Disturbance,
+    quadrature: Quadrature,
+    xp: ModuleType = math,
+) -> tuple[Any, Any, Any, Any, Any]:
+    """Advance the robot over one control period with the wheel torques held.
+
+    v, omega and theta are integrated exactly; x and y by ``quadrature``.
+
+    Args:
+        state: (x, y, theta, v, omega) [m, m, rad, m/s, rad/s]: floats, or (N,) arrays.
+        torque: (tau_L, tau_R) [N·m] applied over the period, before the disturbance.
+        t0: time at the start of the period [s] (the disturbance's phase).
+        params: the robot's true parameters.
+        disturbance: the additive disturbance.
+        quadrature: nodes over the period; its ``dt`` is the control period [s].
+        xp: ``math`` for floats, ``numpy`` for arrays.
+
+    Returns:
+        The state at t0 + dt (theta is not wrapped).
+    """
+    x, y, theta, v, omega = state
+    a_v, a_w = accelerations(torque[0], torque[1], params)
+    dt = quadrature.dt
+    cos, sin = xp.cos, xp.sin
+
+    # Disturbance terms, integrated in closed form: ∫ sin(f s) ds from t0.
+    mode = disturbance.mode if disturbance.active else "none"
+    f = disturbance.frequency
+    a1, a2 = disturbance.amplitude
+    dv = dw = 0.0  # disturbance coefficients on v and on theta
+    if mode == "torque":
+        dv = (a1 + a2) * params.linear_gain
+        dw = (a2 - a1) * params.angular_gain
+    cos0 = math.cos(f * t0)
+
+    def primitive(s: float) -> float:  # ∫_{t0}^{t0+s} sin(f u) du
+        return (cos0 - math.cos(f * (t0 + s))) / f if f != 0.0 else 0.0
+
+    def primitive2(s: float) -> float:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w) dw du
+        if f == 0.0:
+            return 0.0
+        return (cos0 * s - (math.sin(f * (t0 + s)) - math.sin(f * t0)) / f) / f
+
+    sum_x: Any = 0.0
+    sum_y: Any = 0.0
+    for s, w in zip(quadrature.offsets, quadrature.weights, strict=True):
+        heading = theta + (omega + 0.5 * a_w * s) * s
+        speed = v + a_v * s
+        if mode == "velocity":
+            speed = speed + a1 * math.sin(f * (t0 + s))
+            heading = heading + a2 * primitive(s)
+        elif mode == "torque":
+            speed = speed + dv * primitive(s)
+            heading = heading + dw * primitive2(s)
+        ws = w * speed
+        sum_x = sum_x + ws * cos(heading)
+        sum_y = sum_y + ws * sin(heading)
+
+    theta_new = theta + (omega + 0.5 * a_w * dt) * dt
+    v_new = v + a_v * dt
+    omega_new = omega + a_w * dt
+    if mode == "velocity":
+        theta_new = theta_new + a2 * primitive(dt)
+    elif mode == "torque":
+        v_new = v_new + dv * primitive(dt)
+        omega_new = omega_new + dw * primitive(dt)
+        theta_new = theta_new + dw * primitive2(dt)
+    return x + sum_x, y + sum_y, theta_new, v_new, omega_new

@@ -1,0 +1,395 @@
+"""The Gymnasium environment: a torque-driven differential-drive robot tracking a reference."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from gym_cnc import dynamics
+from gym_cnc.geometry import FloatArray, wrap_angle
+from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
+from gym_cnc.scenario import Scenario, Task, build_scenario, load_scenario_file
+
+DEFAULT_SENSOR_ANGLES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4, math.pi / 2)
+DEFAULT_PREVIEW_STEPS: tuple[int, ...] = (1, 2, 4)
+_UNSET: Any = object()  # "not given": the scenario file's value, else "velocity"
+
+
+def observation_names(preview_steps: Sequence[int], n_rays: int) -> list[str]:
+    """Names of the observation entries, in order (see :class:`TrackingEnv`)."""
+    names = ["e_x", "e_y", "sin_e_theta", "cos_e_theta", "v_ref", "omega_ref", "v", "omega",
+             "action_left", "action_right"]
+    for k in preview_steps:
+        names += [f"preview{k}_x", f"preview{k}_y"]
+    names += [f"range{i}" for i in range(n_rays)]
+    return names
+
+
+def observation_space(preview_steps: Sequence[int], n_rays: int) -> spaces.Box:
+    """The Box of :func:`observation_names`: ranges in [0, 1], actions in [-1, 1]."""
+    n = 10 + 2 * len(preview_steps) + n_rays
+    low = np.full(n, -np.inf, dtype=np.float32)
+    high = np.full(n, np.inf, dtype=np.float32)
+    low[2:4], high[2:4] = -1.0, 1.0
+    low[8:10], high[8:10] = -1.0, 1.0
+    low[n - n_rays :], high[n - n_rays :] = 0.0, 1.0
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Trajectory tracking with the paper's torque-driven differential-drive robot.
+
+    ## Description
+
+    The robot of Al-Araji et al. (eqs. 2–3; ``gym_cnc.dynamics``) must follow a time-indexed
+    reference (``gym_cnc.trajectories``) past static convex obstacles. Each step holds the two
+    wheel torques for one control period Ts (the paper's 0.5 s) while the plant is integrated
+    exactly in v, omega, theta and by Gauss–Legendre quadrature in x, y. A disturbance
+    0.01 sin 2t enters the velocities (default) or the torques.
+
+    ## Action space
+
+    ``Box(-1, 1, (2,), float32)``: normalised wheel torques. Values outside [-1, 1] are clipped;
+    NaN or infinite values raise ``ValueError``.
+
+    | index | action  | physical value                        |
+    |-------|---------|---------------------------------------|
+    | 0     | a_L     | tau_L = a_L · torque_limit [N·m]      |
+    | 1     | a_R     | tau_R = a_R · torque_limit [N·m]      |
+
+    A larger right torque turns the robot counter-clockwise (see ``gym_cnc.dynamics``).
+
+    ## Observation space
+
+    ``Box(float32)`` of 10 + 2·len(preview_steps) + len(sensor_angles) entries, 21 by default.
+    "Robot frame" means rotated by -theta: x forward, y to the left (eq. 10).
+
+    | index   | name            | meaning                                              | unit  |
+    |---------|-----------------|------------------------------------------------------|-------|
+    | 0       | e_x             | reference minus position, robot frame, forward       | m     |
+    | 1       | e_y             | reference minus position, robot frame, left          | m     |
+    | 2       | sin_e_theta     | sin(theta_r - theta)                                 | -     |
+    | 3       | cos_e_theta     | cos(theta_r - theta)                                 | -     |
+    | 4       | v_ref           | v_r of the current sample (eq. 7)                    | m/s   |
+    | 5       | omega_ref       | omega_r of the current sample (eq. 8)                | rad/s |
+    | 6       | v               | linear velocity                                      | m/s   |
+    | 7       | omega           | angular velocity                                     | rad/s |
+    | 8, 9    | action_left/right | the previous (clipped) action, 0 after reset       | -     |
+    | 10, 11  | preview1_x/y    | reference k+1 steps ahead minus position, robot frame | m    |
+    | 12, 13  | preview2_x/y    | the same 2 steps ahead                               | m     |
+    | 14, 15  | preview4_x/y    | the same 4 steps ahead                               | m     |
+    | 16–20   | range0–4        | range reading / sensor_range at -90°, -45°, 0°, 45°, 90° | - |
+
+    Preview samples beyond the end of the reference repeat its last sample. Range readings are
+    1 where no obstacle lies within ``sensor_range``.
+
+    ## Reward
+
+    The sum of the named terms of ``gym_cnc.rewards`` (position, heading, effort, smoothness,
+    collision), each reported in ``info`` as ``reward_<name>``::
+
+        r = exp(-d / 0.2) + 0.25 exp(-|e_theta| / 0.5) - 0.05 |a|²/2 - 0.05 |Δa|²/8 - 10 [collided]
+
+    ## Starting state
+
+    The scenario's initial pose (the paper's: (0.75, -0.25, π/2) for the lemniscate,
+    (0, -0.1, 0) for the square) at rest, t = 0, reference sample 0. Nothing is random unless
+    the subclass draws the task (``RandomTrackingEnv``).
+
+    ## Episode end
+
+    * ``terminated``: the footprint touches an obstacle (when ``terminate_on_collision``), or
+      the robot leaves the arena (the reference's bounding box grown by ``arena_margin``).
+    * ``truncated``: the last reference sample is reached (K - 1 steps: 100 for the paper's
+      lemniscate, 64 for its square).
+
+    ## Info (on reset and on every step)
+
+    | key              | meaning                                               | unit       |
+    |------------------|-------------------------------------------------------|------------|
+    | pose             | true (x, y, theta), theta wrapped to [-π, π)          | m, m, rad  |
+    | reference_pose   | (x_r, y_r, theta_r) at the same instant               | m, m, rad  |
+    | time             | t                                                     | s          |
+    | torque           | applied (tau_L, tau_R), before any disturbance        | N·m        |
+    | velocity         | (v, omega)                                            | m/s, rad/s |
+    | collided         | the footprint touches an obstacle                     | bool       |
+    | clearance        | footprint-to-nearest-obstacle gap, inf without any    | m          |
+    | tracking_error   | distance to the reference point                       | m          |
+    | reward_<term>    | each reward term (on steps)                           | -          |
+
+    ## Privileged knowledge
+
+    ``env.unwrapped.task`` (a :class:`gym_cnc.scenario.Task`): the episode's reference, the
+    obstacles with their vertices and the *nominal* robot parameters. A scripted controller may
+    read it at each episode start; a learning agent sees only the observation.
+
+    ## Arguments
+
+    * ``trajectory``: a shape name, ``{"type": ..., **arguments}`` or a ``Reference``.
+    * ``obstacles``: a list of (N, 2) convex vertex arrays [m] (or rectangle mappings).
+    * ``initial_pose``: (x, y, theta); default the reference's first pose.
+    * ``disturbance``: ``"velocity"`` (default), ``"torque"``, ``"none"``/None, a mapping or a
+      ``Disturbance``.
+    * ``robot``: true ``RobotParams`` (or a mapping); ``nominal_robot``: what the task reports.
+    * ``control_dt``: Ts [s], default 0.5.
+    * ``scenario``: a YAML file holding any of the above (keywords given too override it).
+    * ``terminate_on_collision`` (True), ``arena_margin`` (1.0 m), ``reward_weights``,
+      ``sensor_angles``, ``sensor_range`` (1.0 m), ``preview_steps``, ``quadrature_panels`` (1),
+      ``render_mode`` (``"rgb_array"`` or ``"human"``).
+
+    ## Version history
+
+    * v0: initial version.
+
+    ## Example
+
+    >>> import gymnasium as gym, gym_cnc
+    >>> env = gym.make("gym_cnc/LemniscateObstacle-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, info["time"]
+    ((21,), 0.0)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> info["time"]
+    0.5
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        trajectory: Any = None,
+        obstacles: Any = None,
+        initial_pose: Sequence[float] | None = None,
+        disturbance: Any = _UNSET,
+        robot: Any = None,
+        nominal_robot: Any = None,
+        control_dt: float | None = None,
+        scenario: str | os.PathLike[str] | None = None,
+        terminate_on_collision: bool = True,
+        arena_margin: float = 1.0,
+        reward_weights: RewardWeights | Mapping[str, float] | None = None,
+        sensor_angles: Sequence[float] = DEFAULT_SENSOR_ANGLES,
+        sensor_range: float = 1.0,
+        preview_steps: Sequence[int] = DEFAULT_PREVIEW_STEPS,
+        quadrature_panels: int = 1,
+        render_mode: str | None = None,
+    ) -> None:
+        options: dict[str, Any] = load_scenario_file(scenario) if scenario is not None else {}
+        given = {
+            "trajectory": trajectory, "obstacles": obstacles, "initial_pose": initial_pose,
+            "robot": robot, "nominal_robot": nominal_robot, "control_dt": control_dt,
+        }
+        options.update({k: v for k, v in given.items() if v is not None})
+        if disturbance is not _UNSET:
+            options["disturbance"] = disturbance
+        options.setdefault("disturbance", "velocity")
+        options.setdefault("trajectory", "lemniscate")
+        self.scenario_options = options
+        self.scenario: Scenario = build_scenario(**options)
+
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        if not (isinstance(arena_margin, (int, float)) and arena_margin > 0):
+            raise ValueError(f"arena_margin must be a number > 0 [m], got {arena_margin!r}")
+        if not (isinstance(sensor_range, (int, float)) and sensor_range > 0):
+            raise ValueError(f"sensor_range must be a number > 0 [m], got {sensor_range!r}")
+        steps = tuple(int(k) for k in preview_steps)
+        if any(k < 1 for k in steps):
+            raise ValueError(f"preview_steps must be integers >= 1, got {tuple(preview_steps)}")
+        if isinstance(reward_weights, Mapping):
+            reward_weights = RewardWeights(**reward_weights)
+        self.reward_weights = reward_weights or RewardWeights()
+        self.terminate_on_collision = bool(terminate_on_collision)
+        self.arena_margin = float(arena_margin)
+        self.sensor_angles = tuple(float(a) for a in sensor_angles)
+        self.sensor_range = float(sensor_range)
+        self.preview_steps = steps
+        self.quadrature_panels = int(quadrature_panels)
+        self.render_mode = render_mode
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.observation_space = observation_space(self.preview_steps, len(self.sensor_angles))
+        self._renderer: Any = None
+        self._set_scenario(self.scenario)
+        self._reset_state()
+
+    # -- the episode's task ----------------------------------------------------------------
+
+    def sample_scenario(self, rng: np.random.Generator) -> Scenario:
+        """The scenario of the next episode. Fixed here; drawn from ``rng`` in subclasses."""
+        return self.scenario
+
+    def _set_scenario(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.task: Task = scenario.task(self.arena_margin)
+        ref = scenario.reference
+        self._ref = ref
+        self._ref_rows = ref.as_array().tolist()  # plain floats for the hot path
+        self._last = ref.num_samples - 1
+        self._robot = scenario.robot
+        self._limit = scenario.robot.torque_limit
+        self._quadrature = dynamics.Quadrature.make(scenario.control_dt, self.quadrature_panels)
+
+    def _reset_state(self) -> None:
+        x, y, theta = self.scenario.initial_pose
+        self._state = (x, y, theta, 0.0, 0.0)
+        self._k = 0
+        self._action = (0.0, 0.0)
+        self._torque = (0.0, 0.0)
+        self.path: list[tuple[float, float]] = [(x, y)]
+
+    # -- Gymnasium API ---------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        scenario = self.sample_scenario(self.np_random)
+        if scenario is not self.scenario:
+            self._set_scenario(scenario)
+        self._reset_state()
+        clearance = self._clearance()
+        info = self._info(clearance, clearance <= 0.0)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        a_left, a_right = self._clip_action(action)
+        previous = self._action
+        self._action = (a_left, a_right)
+        self._torque = (a_left * self._limit, a_right * self._limit)
+        t0 = self._k * self.scenario.control_dt
+        self._state = dynamics.step(
+            self._state, self._torque, t0, self._robot, self.scenario.disturbance,
+            self._quadrature,
+        )
+        self._k += 1
+        x, y, theta = self._state[0], self._state[1], self._state[2]
+        self.path.append((x, y))
+
+        clearance = self._clearance()
+        collided = clearance <= 0.0
+        xr, yr, thr = self._ref_rows[self._k][:3]
+        distance = math.hypot(xr - x, yr - y)
+        terms = reward_terms(
+            distance, wrap_angle(thr - theta), self._action, previous, collided,
+            self.reward_weights,
+        )
+        x0, x1, y0, y1 = self.task.arena
+        outside = not (x0 <= x <= x1 and y0 <= y <= y1)
+        terminated = outside or (collided and self.terminate_on_collision)
+        truncated = self._k >= self._last and not terminated
+
+        info = self._info(clearance, collided, distance)
+        for name, value in zip(REWARD_TERMS, terms, strict=True):
+            info[f"reward_{name}"] = value
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(sum(terms)), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """Draw the robot, reference, driven path and obstacles (``gym_cnc.rendering``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        if self._renderer is None:
+            from gym_cnc.rendering import Renderer
+
+            self._renderer = Renderer(self.render_mode)
+        return self._renderer.draw(self)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+    # -- pieces of the pipeline ------------------------------------------------------------
+
+    @staticmethod
+    def _clip_action(action: Any) -> tuple[float, float]:
+        try:
+            a_left, a_right = action
+            a_left, a_right = float(a_left), float(a_right)
+        except (TypeError, ValueError) as error:
+            raise ValueError(
+                f"action must be two numbers (normalised tau_L, tau_R), got {action!r}"
+            ) from error
+        if not (math.isfinite(a_left) and math.isfinite(a_right)):
+            raise ValueError(f"action must be finite, got {action!r}")
+        return min(max(a_left, -1.0), 1.0), min(max(a_right, -1.0), 1.0)
+
+    def _clearance(self) -> float:
+        if not len(self.task.obstacles):
+            return math.inf
+        return self.task.obstacles.clearance(
+            self._state[0], self._state[1], self._robot.footprint_radius
+        )
+
+    def _observation(self) -> np.ndarray:
+        x, y, theta, v, omega = self._state
+        rows = self._ref_rows
+        xr, yr, thr, vr, wr = rows[self._k]
+        c, s = math.cos(theta), math.sin(theta)
+        dx, dy = xr - x, yr - y
+        e_theta = thr - theta
+        obs = [c * dx + s * dy, -s * dx + c * dy, math.sin(e_theta), math.cos(e_theta),
+               vr, wr, v, omega, self._action[0], self._action[1]]
+        last = self._last
+        for k in self.preview_steps:
+            px, py = rows[min(self._k + k, last)][:2]
+            dx, dy = px - x, py - y
+            obs += (c * dx + s * dy, -s * dx + c * dy)
+        if len(self.task.obstacles):
+            scale = 1.0 / self.sensor_range
+            obs += [r * scale for r in self.task.obstacles.ranges(
+                x, y, theta, self.sensor_angles, self.sensor_range)]
+        else:
+            obs += [1.0] * len(self.sensor_angles)
+        return np.array(obs, dtype=np.float32)
+
+    def _info(
+        self, clearance: float, collided: bool, distance: float | None = None
+    ) -> dict[str, Any]:
+        x, y, theta, v, omega = self._state
+        xr, yr, thr = self._ref_rows[self._k][:3]
+        if distance is None:
+            distance = math.hypot(xr - x, yr - y)
+        return {
+            "pose": np.array((x, y, wrap_angle(theta))),
+            "reference_pose": np.array((xr, yr, wrap_angle(thr))),
+            "time": self._k * self.scenario.control_dt,
+            "torque": np.array(self._torque),
+            "velocity": np.array((v, omega)),
+            "collided": bool(collided),
+            "clearance": clearance,
+            "tracking_error": distance,
+        }
+
+    # -- for controllers and plots ---------------------------------------------------------
+
+    @property
+    def state(self) -> FloatArray:
+        """The true state (x, y, theta, v, omega) [m, m, rad, m/s, rad/s], theta unwrapped."""
+        return np.array(self._state)
+
+    @property
+    def step_index(self) -> int:
+        """k, the index of the current reference sample."""
+        return self._k

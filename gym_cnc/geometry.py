@@ -1,0 +1,277 @@
+"""Planar geometry: angle wrapping, frame rotation and convex-polygon queries.
+
+Pure functions with no state. Scalar versions work on plain Python floats (the single
+environment's hot path, see ``shared/PERFORMANCE.md``); the ``*_batch`` versions work on numpy
+arrays (the vector environment and the planners).
+
+Polygons are ``(N, 2)`` arrays of vertices in metres, convex and counter-clockwise after
+:func:`as_convex_polygon`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle to [-pi, pi).
+
+    Args:
+        angle: angle [rad].
+
+    Returns:
+        The same direction as an angle in [-pi, pi) [rad].
+
+    >>> round(wrap_angle(3 * math.pi / 2), 6)
+    -1.570796
+    """
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def wrap_angle_batch(angle: ArrayLike) -> FloatArray:
+    """Array version of :func:`wrap_angle`."""
+    return np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
+
+
+def to_robot_frame(dx: float, dy: float, theta: float) -> tuple[float, float]:
+    """Rotate a world-frame vector into the robot frame (the rotation of eq. 10).
+
+    Args:
+        dx, dy: world-frame components [m].
+        theta: robot heading [rad].
+
+    Returns:
+        (forward, left) components in the robot frame [m].
+    """
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return c * dx + s * dy, -s * dx + c * dy
+
+
+def as_convex_polygon(vertices: ArrayLike, name: str = "vertices") -> FloatArray:
+    """Validate a convex polygon and return its vertices counter-clockwise.
+
+    Args:
+        vertices: (N, 2) vertices [m], N >= 3, in either winding order.
+        name: what to call the argument in error messages.
+
+    Returns:
+        A new (N, 2) float64 array, counter-clockwise.
+
+    Raises:
+        ValueError: if the array is not (N, 2) with N >= 3, holds non-finite values, has
+            repeated or collinear vertices, or is not convex.
+        TypeError: if the vertices are not numbers.
+    """
+    try:
+        poly = np.array(vertices, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise TypeError(f"{name} must be an (N, 2) array of numbers, got {vertices!r}") from error
+    if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
+        raise ValueError(
+            f"{name} must be an (N, 2) array with N >= 3 vertices, got shape {poly.shape}"
+        )
+    if not np.all(np.isfinite(poly)):
+        raise ValueError(f"{name} must be finite, got {poly.tolist()}")
+    edges = np.roll(poly, -1, axis=0) - poly
+    if np.any(np.hypot(edges[:, 0], edges[:, 1]) < 1e-12):
+        raise ValueError(f"{name} has repeated consecutive vertices: {poly.tolist()}")
+    nxt = np.roll(edges, -1, axis=0)
+    cross = edges[:, 0] * nxt[:, 1] - edges[:, 1] * nxt[:, 0]
+    scale = np.max(np.abs(edges)) ** 2
+    if np.any(np.abs(cross) < 1e-12 * scale):
+        raise ValueError(f"{name} has three collinear consecutive vertices: {poly.tolist()}")
+    if not (np.all(cross > 0) or np.all(cross < 0)):
+        raise ValueError(f"{name} must describe a convex polygon, got {poly.tolist()}")
+    if cross[0] < 0:
+        poly = poly[::-1].copy()
+    # A star polygon winds more than once with every turn the same sign.
+    turn = np.sum(np.arctan2(cross, np.sum(edges * nxt, axis=1)))
+    if abs(turn) > 2.0 * math.pi + 1e-6:
+        raise ValueError(f"{name} is self-intersecting, got {poly.tolist()}")
+    return poly
+
+
+def rectangle(
+    center: Sequence[float], size: Sequence[float], angle: float = 0.0
+) -> FloatArray:
+    """Vertices of a rectangle, counter-clockwise.
+
+    Args:
+        center: (x, y) of the centre [m].
+        size: (length along x, width along y) before rotation [m], both > 0.
+        angle: rotation about the centre [rad].
+
+    Returns:
+        (4, 2) vertices [m].
+
+    >>> rectangle((0.0, 0.0), (2.0, 1.0)).tolist()
+    [[-1.0, -0.5], [1.0, -0.5], [1.0, 0.5], [-1.0, 0.5]]
+    """
+    length, width = (float(s) for s in size)
+    if not (length > 0 and width > 0):
+        raise ValueError(f"rectangle size must be two positive lengths [m], got {tuple(size)}")
+    half = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64) * (
+        0.5 * np.array([length, width])
+    )
+    c, s = math.cos(angle), math.sin(angle)
+    rot = np.array([[c, -s], [s, c]])
+    return half @ rot.T + np.asarray(center, dtype=np.float64)
+
+
+def edge_normals(poly: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Outward unit normals and offsets of a counter-clockwise convex polygon's edges.
+
+    A point p is inside the polygon when ``normals @ p <= offsets`` for every edge.
+
+    Returns:
+        normals: (N, 2) outward unit normals; offsets: (N,) [m].
+    """
+    edges = np.roll(poly, -1, axis=0) - poly
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
+    offsets = np.sum(normals * poly, axis=1)
+    return normals, offsets
+
+
+def signed_distance(px: float, py: float, poly: FloatArray) -> float:
+    """Signed distance from a point to a convex polygon [m]: negative inside.
+
+    Args:
+        px, py: the point [m].
+        poly: (N, 2) counter-clockwise convex polygon [m].
+    """
+    return float(signed_distance_batch(np.array([[px, py]]), poly)[0])
+
+
+def signed_distance_batch(points: ArrayLike, poly: FloatArray) -> FloatArray:
+    """Signed distance from many points to one convex polygon [m]: negative inside.
+
+    Args:
+        points: (..., 2) points [m].
+        poly: (N, 2) counter-clockwise convex polygon [m].
+
+    Returns:
+        (...) distances [m].
+    """
+    p = np.asarray(points, dtype=np.float64)
+    a = poly
+    ab = np.roll(poly, -1, axis=0) - poly  # (N, 2)
+    ap = p[..., None, :] - a  # (..., N, 2)
+    t = np.clip(np.sum(ap * ab, axis=-1) / np.sum(ab * ab, axis=-1), 0.0, 1.0)
+    closest = ap - t[..., None] * ab
+    dist = np.min(np.hypot(closest[..., 0], closest[..., 1]), axis=-1)
+    normals, offsets = edge_normals(poly)
+    inside = np.all(p @ normals.T <= offsets, axis=-1)
+    return np.where(inside, -dist, dist)
+
+
+def segment_intersects_polygon(
+    start: ArrayLike, end: ArrayLike, poly: FloatArray, margin: float = 0.0
+) -> NDArray[np.bool_]:
+    """Whether segments come within ``margin`` of a convex polygon.
+
+    Exact for ``margin = 0`` (separating-axis test on the polygon's edge normals and the
+    segment's normal); for ``margin > 0`` the polygon is grown by ``margin`` along its edge
+    normals, which over-covers its corners slightly (conservative).
+
+    Args:
+        start, end: (..., 2) segment end points [m].
+        poly: (N, 2) counter-clockwise convex polygon [m].
+        margin: clearance to keep [m], >= 0.
+
+    Returns:
+        (...) booleans.
+    """
+    s = np.asarray(start, dtype=np.float64)
+    e = np.asarray(end, dtype=np.float64)
+    normals, offsets = edge_normals(poly)
+    offsets = offsets + margin
+    ps = s @ normals.T  # (..., N)
+    pe = e @ normals.T
+    separated_by_edge = np.any(np.minimum(ps, pe) > offsets, axis=-1)
+    d = e - s
+    seg_normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)  # (..., 2)
+    proj = np.einsum("...k,nk->...n", seg_normal, poly)  # (..., N)
+    base = np.sum(seg_normal * s, axis=-1)
+    reach = margin * np.hypot(seg_normal[..., 0], seg_normal[..., 1])
+    separated_by_segment = (np.min(proj, axis=-1) - reach > base) | (
+        np.max(proj, axis=-1) + reach < base
+    )
+    return ~(separated_by_edge | separated_by_segment)
+
+
+def padded_signed_distance(
+    points: FloatArray, polys: FloatArray, mask: NDArray[np.bool_]
+) -> FloatArray:
+    """Signed distance from points to padded convex polygons [m]: negative inside.
+
+    Args:
+        points: (B, 2) points [m].
+        polys: (B, P, V, 2) counter-clockwise polygons, each padded to V vertices by repeating
+            its first vertex (see ``ObstacleMap.padded``).
+        mask: (B, P, V) true for real vertices; a row of false is an absent polygon.
+
+    Returns:
+        (B, P) distances; ``inf`` for absent polygons.
+    """
+    ab = np.roll(polys, -1, axis=-2) - polys  # (B, P, V, 2); padded edges have zero length
+    ap = points[:, None, None, :] - polys
+    len2 = np.sum(ab * ab, axis=-1)
+    safe = np.where(len2 > 0.0, len2, 1.0)
+    t = np.clip(np.sum(ap * ab, axis=-1) / safe, 0.0, 1.0)
+    closest = ap - t[..., None] * ab
+    dist = np.min(np.hypot(closest[..., 0], closest[..., 1]), axis=-1)  # (B, P)
+    edge = len2 > 0.0
+    normal_x = np.where(edge, ab[..., 1], 0.0)
+    normal_y = np.where(edge, -ab[..., 0], 0.0)
+    side = normal_x * ap[..., 0] + normal_y * ap[..., 1]  # > 0 outside that edge
+    inside = np.all(side <= 0.0, axis=-1)
+    present = np.any(mask, axis=-1)
+    return np.where(present, np.where(inside, -dist, dist), np.inf)
+
+
+def padded_ray_distance(
+    origins: FloatArray,
+    directions: FloatArray,
+    polys: FloatArray,
+    mask: NDArray[np.bool_],
+    max_range: float,
+) -> FloatArray:
+    """Distances along rays to the nearest padded convex polygon (Cyrus–Beck clipping).
+
+    Args:
+        origins: (B, 2) ray origins [m]; an origin inside a polygon reads 0.
+        directions: (B, R, 2) unit directions.
+        polys: (B, P, V, 2) polygons padded as in :func:`padded_signed_distance`.
+        mask: (B, P, V) real-vertex mask.
+        max_range: longest distance reported [m].
+
+    Returns:
+        (B, R) distance to the first hit, ``max_range`` where nothing is hit within range.
+    """
+    if polys.shape[1] == 0:
+        return np.full(directions.shape[:2], float(max_range))
+    ab = np.roll(polys, -1, axis=-2) - polys
+    nx, ny = ab[..., 1], -ab[..., 0]  # outward (unnormalised) normals, (B, P, V)
+    edge = (nx != 0.0) | (ny != 0.0)
+    num = (nx * (polys[..., 0] - origins[:, None, None, 0])
+           + ny * (polys[..., 1] - origins[:, None, None, 1]))[:, None]  # (B, 1, P, V)
+    den = (directions[:, :, None, None, 0] * nx[:, None]
+           + directions[:, :, None, None, 1] * ny[:, None])  # (B, R, P, V)
+    edge = edge[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    t_enter = np.max(np.where(edge & (den < 0.0), t, 0.0), axis=-1)
+    t_exit = np.min(np.where(edge & (den > 0.0), t, np.inf), axis=-1)
+    blocked = np.any(edge & (den == 0.0) & (num < 0.0), axis=-1)
+    present = np.any(mask, axis=-1)[:, None]  # (B, 1, P)
+    hit = (t_enter <= t_exit) & ~blocked & present
+    dist = np.where(hit, t_enter, np.inf)
+    return np.minimum(np.min(dist, axis=-1), max_range)

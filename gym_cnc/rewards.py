@@ -1,0 +1,92 @@
+"""Named reward terms and their weights.
+
+The reward of one control step is the sum of five terms, each reported in ``info`` as
+``reward_<name>``::
+
+    position   =  w_p · exp(-d / s_p)                 d: distance to the reference point [m]
+    heading    =  w_h · exp(-|e_theta| / s_h)          e_theta: wrapped heading error [rad]
+    effort     = -w_e · (a_L² + a_R²) / 2              a: the clipped action in [-1, 1]
+    smoothness = -w_s · ((Δa_L)² + (Δa_R)²) / 8        Δa: change of action since last step
+    collision  = -w_c · [the footprint touches an obstacle]
+
+The two tracking terms are positive and bounded, so an agent never gains by ending an episode
+early (leaving the arena or crashing forfeits every later step's reward). Their exponential shape
+keeps a gradient at any distance. Spinning in place or circling away from the reference loses
+the position term, which dominates, and so scores well below tracking (``tests/test_env.py``).
+Each effort and smoothness term lies in [-w, 0].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from types import ModuleType
+from typing import Any
+
+REWARD_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness", "collision")
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardWeights:
+    """Weights and length scales of the reward terms.
+
+    Attributes:
+        position: w_p, weight of the position term.
+        position_scale: s_p [m].
+        heading: w_h, weight of the heading term.
+        heading_scale: s_h [rad].
+        effort: w_e, weight of the torque-effort penalty.
+        smoothness: w_s, weight of the torque-change penalty.
+        collision: w_c, penalty for a step in collision.
+    """
+
+    position: float = 1.0
+    position_scale: float = 0.2
+    heading: float = 0.25
+    heading_scale: float = 0.5
+    effort: float = 0.05
+    smoothness: float = 0.05
+    collision: float = 10.0
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"RewardWeights.{field.name} must be a finite number >= 0, got {value!r}"
+                )
+        for scale in ("position_scale", "heading_scale"):
+            if getattr(self, scale) == 0:
+                raise ValueError(f"RewardWeights.{scale} must be > 0, got 0")
+
+
+def reward_terms(
+    distance: Any,
+    heading_error: Any,
+    action: tuple[Any, Any],
+    previous_action: tuple[Any, Any],
+    collided: Any,
+    weights: RewardWeights,
+    xp: ModuleType = math,
+) -> tuple[Any, Any, Any, Any, Any]:
+    """The five terms, in the order of :data:`REWARD_TERMS`.
+
+    Args:
+        distance: position error [m] (floats, or arrays with ``xp=numpy``).
+        heading_error: wrapped heading error [rad].
+        action: the clipped normalised torques (a_L, a_R).
+        previous_action: last step's (zero at reset).
+        collided: whether the footprint touches an obstacle (bool or bool array).
+        weights: the weights.
+        xp: ``math`` or ``numpy``.
+    """
+    a_l, a_r = action
+    da_l = a_l - previous_action[0]
+    da_r = a_r - previous_action[1]
+    return (
+        weights.position * xp.exp(-distance / weights.position_scale),
+        weights.heading * xp.exp(-abs(heading_error) / weights.heading_scale),
+        -weights.effort * 0.5 * (a_l * a_l + a_r * a_r),
+        -weights.smoothness * 0.125 * (da_l * da_l + da_r * da_r),
+        -weights.collision * collided,
+    )
