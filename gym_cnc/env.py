@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, SupportsFloat
+from typing import Any, ClassVar, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -31,11 +31,18 @@ def observation_names(preview_steps: Sequence[int], n_rays: int) -> list[str]:
     return names
 
 
-def observation_space(preview_steps: Sequence[int], n_rays: int) -> spaces.Box:
-    """The Box of :func:`observation_names`: ranges in [0, 1], actions in [-1, 1]."""
+def observation_space(
+    preview_steps: Sequence[int], n_rays: int, bound: float = 1e4
+) -> spaces.Box:
+    """The Box of :func:`observation_names`.
+
+    Ranges lie in [0, 1], sines, cosines and actions in [-1, 1]; every other entry in
+    [-bound, bound], a loose finite bound that no reachable value exceeds (see
+    :meth:`TrackingEnv.observation_bound`).
+    """
     n = 10 + 2 * len(preview_steps) + n_rays
-    low = np.full(n, -np.inf, dtype=np.float32)
-    high = np.full(n, np.inf, dtype=np.float32)
+    low = np.full(n, -bound, dtype=np.float32)
+    high = np.full(n, bound, dtype=np.float32)
     low[2:4], high[2:4] = -1.0, 1.0
     low[8:10], high[8:10] = -1.0, 1.0
     low[n - n_rays :], high[n - n_rays :] = 0.0, 1.0
@@ -159,7 +166,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     0.5
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    # Ts = 0.5 s: 2 frames per second plays an episode in real time.
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(
         self,
@@ -217,9 +225,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = observation_space(self.preview_steps, len(self.sensor_angles))
         self._renderer: Any = None
         self._set_scenario(self.scenario)
+        self.observation_space = observation_space(
+            self.preview_steps, len(self.sensor_angles), self.observation_bound()
+        )
         self._reset_state()
 
     # -- the episode's task ----------------------------------------------------------------
@@ -227,6 +237,31 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def sample_scenario(self, rng: np.random.Generator) -> Scenario:
         """The scenario of the next episode. Fixed here; drawn from ``rng`` in subclasses."""
         return self.scenario
+
+    def observation_bound(self, duration: float | None = None, extent: float | None = None) -> float:
+        """A finite bound on the unnormalised observation entries.
+
+        The largest of: the arena's diagonal plus the distance the robot can cover in one
+        period at its top speed (positions); the speed and turn rate reachable from rest at full
+        torque over the episode (velocities); ten times the reference's peak v_r and omega_r.
+
+        Args:
+            duration: episode length to assume [s]; default this scenario's.
+            extent: arena diagonal to assume [m]; default this scenario's.
+        """
+        ref = self.scenario.reference
+        robot = self.scenario.robot
+        if duration is None:
+            duration = ref.duration
+        if extent is None:
+            x0, x1, y0, y1 = self.task.arena
+            extent = math.hypot(x1 - x0, y1 - y0)
+        top_speed = 2.0 * robot.torque_limit * robot.linear_gain * duration
+        top_turn = 2.0 * robot.torque_limit * robot.angular_gain * duration
+        reference_peak = 10.0 * float(max(np.abs(ref.v).max(), np.abs(ref.omega).max(), 1.0))
+        bound = max(extent + top_speed * self.scenario.control_dt, top_speed, top_turn,
+                    reference_peak)
+        return float(np.ceil(bound))
 
     def _set_scenario(self, scenario: Scenario) -> None:
         self.scenario = scenario

@@ -103,6 +103,13 @@ class RandomTrackingEnv(TrackingEnv):
         self.pose_offset = offset
         super().__init__(**kwargs)
 
+    def observation_bound(self, duration: float | None = None, extent: float | None = None) -> float:
+        # Every drawn reference lasts at most 60 s and fits in a 3 m square.
+        return super().observation_bound(
+            duration=60.0 if duration is None else duration,
+            extent=(3.0 + 2 * self.arena_margin) * math.sqrt(2) if extent is None else extent,
+        )
+
     def sample_scenario(self, rng: np.random.Generator) -> Scenario:
         base = self.scenario
         reference = random_reference(rng, base.control_dt)
