@@ -1,0 +1,1 @@
+"""Controllers for gym-cnc: the paper's scripted cognitive neural controller and RL baselines."""

@@ -1,0 +1,1 @@
+"""The paper's cognitive neural controller: identifier, feedback law, obstacle model, planner."""
