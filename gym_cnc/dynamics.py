@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from types import ModuleType
 from typing import Any, Literal
 
@@ -46,9 +47,15 @@ DisturbanceMode = Literal["velocity", "torque", "none"]
 DISTURBANCE_MODES: tuple[str, ...] = ("velocity", "torque", "none")
 
 
-def _require_positive(owner: str, name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+def _require_positive(owner: str, name: str, value: float) -> float:
+    # numbers.Real also admits numpy scalars (np.float32, np.int64 are not float/int
+    # subclasses and used to be rejected, e.g. RobotParams().scaled(np.float32(1.1))); bool is
+    # not a physical quantity.
+    if isinstance(value, bool) or not (
+        isinstance(value, numbers.Real) and math.isfinite(value) and value > 0
+    ):
         raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
+    return float(value)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +74,8 @@ class RobotParams:
             and to take the square's 90° corners within a few control periods, while one
             saturated action held for Ts = 0.5 s cannot spin the robot faster than 1.1 rad/s.
             The linear axis has far more authority (2 · 0.25 / (M r) ≈ 23 m/s²): the paper's
-            large I makes turning the limiting motion.
+            large I makes turning the limiting motion. The value is of the order of the stall
+            torque of the hobby servos that drive the paper's Boe-Bot.
         footprint_radius: radius of the disc used for collision and clearance [m]. 0.06 m
             covers the Boe-Bot's chassis (about 0.11 m × 0.10 m) from its axle centre.
     """
@@ -81,7 +89,9 @@ class RobotParams:
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
-            _require_positive("RobotParams", field.name, getattr(self, field.name))
+            value = _require_positive("RobotParams", field.name, getattr(self, field.name))
+            # Store plain floats: numpy scalars in the state slow the float hot path.
+            object.__setattr__(self, field.name, value)
 
     @property
     def linear_gain(self) -> float:
@@ -129,10 +139,14 @@ class Disturbance:
                 f"Disturbance.amplitude must be two finite numbers, got {self.amplitude!r}"
             )
         object.__setattr__(self, "amplitude", amplitude)
-        if not (isinstance(self.frequency, (int, float)) and math.isfinite(self.frequency)):
+        # numbers.Real: numpy scalars are valid frequencies too (see _require_positive).
+        if isinstance(self.frequency, bool) or not (
+            isinstance(self.frequency, numbers.Real) and math.isfinite(self.frequency)
+        ):
             raise ValueError(
                 f"Disturbance.frequency must be a finite number [rad/s], got {self.frequency!r}"
             )
+        object.__setattr__(self, "frequency", float(self.frequency))
 
     @classmethod
     def off(cls) -> Disturbance:
@@ -173,8 +187,10 @@ class Quadrature:
             raise ValueError(f"panels and nodes must be >= 1, got {panels} and {nodes}")
         unit, unit_w = np.polynomial.legendre.leggauss(nodes)
         h = dt / panels
-        offsets = [(p + 0.5 * (u + 1.0)) * h for p in range(panels) for u in unit]
-        weights = [0.5 * h * w for _ in range(panels) for w in unit_w]
+        # float(): leggauss returns numpy scalars, which leaked into the float (xp=math) state
+        # through x and y and slow the single environment's hot path (shared/PERFORMANCE.md).
+        offsets = [float((p + 0.5 * (u + 1.0)) * h) for p in range(panels) for u in unit]
+        weights = [float(0.5 * h * w) for _ in range(panels) for w in unit_w]
         return cls(dt=float(dt), offsets=tuple(offsets), weights=tuple(weights))
 
 

@@ -31,12 +31,17 @@ def wrap_angle(angle: float) -> float:
     >>> round(wrap_angle(3 * math.pi / 2), 6)
     -1.570796
     """
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    wrapped = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    # For an angle a hair below -pi (e.g. nextafter(-pi, -inf)) the modulo rounds up to 2 pi
+    # and the result would be +pi, outside [-pi, pi); it is the same direction as -pi.
+    return -math.pi if wrapped >= math.pi else wrapped
 
 
 def wrap_angle_batch(angle: ArrayLike) -> FloatArray:
     """Array version of :func:`wrap_angle`."""
-    return np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
+    wrapped = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
+    # Same rounding guard as in wrap_angle (NaN stays NaN: the comparison is false).
+    return np.where(wrapped >= np.pi, -np.pi, wrapped)
 
 
 def to_robot_frame(dx: float, dy: float, theta: float) -> tuple[float, float]:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -103,7 +104,14 @@ def parse_robot(value: RobotParams | Mapping[str, Any] | None, name: str) -> Rob
     for key in value:
         if key not in allowed:
             raise ValueError(f"{name} has unknown field {key!r}; allowed: {allowed}")
-    return RobotParams(**{k: float(v) for k, v in value.items()})
+    fields: dict[str, float] = {}
+    for key, item in value.items():
+        # float() of a non-number used to raise without saying which field was wrong.
+        try:
+            fields[key] = float(item)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{name}.{key} must be a number, got {item!r}") from error
+    return RobotParams(**fields)
 
 
 def parse_disturbance(value: Disturbance | Mapping[str, Any] | str | None) -> Disturbance:
@@ -153,9 +161,19 @@ def parse_obstacles(value: Sequence[Any] | ObstacleMap | None) -> ObstacleMap:
                     f"obstacles[{i}] has unknown field(s) {sorted(unknown)}; "
                     "allowed: ['center', 'size', 'angle']"
                 )
-            polygons.append(
-                rectangle(options["center"], options["size"], float(options.get("angle", 0.0)))
-            )
+            # A missing key used to escape as a bare KeyError and a bad size as a ValueError
+            # that did not say which obstacle: name the index in both.
+            missing = {"center", "size"} - set(options)
+            if missing:
+                raise ValueError(
+                    f"obstacles[{i}]: a rectangle needs {sorted(missing)}, got {item!r}"
+                )
+            try:
+                polygons.append(
+                    rectangle(options["center"], options["size"], float(options.get("angle", 0.0)))
+                )
+            except (TypeError, ValueError) as error:
+                raise ValueError(f"obstacles[{i}]: {error}") from error
         else:
             polygons.append(item)
     return ObstacleMap(polygons)
@@ -186,12 +204,17 @@ def build_scenario(
         ValueError / TypeError: naming the field, the value and what is allowed; among them a
             non-positive control period and a start pose whose footprint touches an obstacle.
     """
-    if not (isinstance(control_dt, (int, float)) and math.isfinite(control_dt) and control_dt > 0):
+    # numbers.Real admits numpy scalars (np.float32 used to be rejected); bool is not a period.
+    if isinstance(control_dt, bool) or not (
+        isinstance(control_dt, numbers.Real) and math.isfinite(control_dt) and control_dt > 0
+    ):
         raise ValueError(f"control_dt must be a finite number > 0 [s], got {control_dt!r}")
     reference = make_reference(trajectory, float(control_dt))
     obstacle_map = parse_obstacles(obstacles)
     true_robot = parse_robot(robot, "robot")
-    told_robot = true_robot if nominal_robot is None else parse_robot(nominal_robot, "nominal_robot")
+    told_robot = (
+        true_robot if nominal_robot is None else parse_robot(nominal_robot, "nominal_robot")
+    )
     pose = reference.pose(0) if initial_pose is None else _parse_pose(initial_pose, "initial_pose")
     clearance = obstacle_map.clearance(pose[0], pose[1], true_robot.footprint_radius)
     if clearance <= 0.0:

@@ -5,7 +5,8 @@ A :class:`Reference` holds, for every sample k at time t_k = k Ts, the reference
 rest follows the paper, with the corrections of ``shared/paper/NOTES.md`` §2:
 
 * derivatives are finite differences over Ts (eqs. 7–8: "x_r' is Δx_r / Ts"); we take central
-  differences (``numpy.gradient``, one-sided at the ends);
+  differences (``numpy.gradient``, one-sided at the ends; second-order one-sided for the second
+  derivatives of omega_r, so that it is not biased at the first and last samples);
 * theta_r, eq. 40, is the half-angle form of atan2(Δy_r, Δx_r) (the sign under its root is a
   typo), so theta_r = atan2(y_r', x_r'); where the reference stops, the last heading is kept;
 * v_r = sqrt(x_r'² + y_r'²) (eq. 7);
@@ -22,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -87,8 +88,14 @@ class Reference:
             raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
         xd = np.gradient(xs, dt)
         yd = np.gradient(ys, dt)
-        xdd = np.gradient(xd, dt)
-        ydd = np.gradient(yd, dt)
+        # Second derivatives for omega_r (eq. 8). Differencing the first-order one-sided end
+        # values of xd against the central ones made x_r'' exactly half the true value at the
+        # first and last sample and 3/4 of it at the second and second-to-last (omega_r of a
+        # circle started at half its rate). Second-order end differences remove that bias; the
+        # interior values are the same central differences as before.
+        edge: Literal[1, 2] = 2 if len(xs) >= 3 else 1
+        xdd = np.gradient(np.gradient(xs, dt, edge_order=edge), dt, edge_order=edge)
+        ydd = np.gradient(np.gradient(ys, dt, edge_order=edge), dt, edge_order=edge)
         speed2 = xd * xd + yd * yd
         v = np.sqrt(speed2)
         moving = v > 1e-9
@@ -119,7 +126,7 @@ class Reference:
     @property
     def t(self) -> FloatArray:
         """(K,) sample times [s]."""
-        return np.arange(self.num_samples) * self.dt
+        return np.arange(self.num_samples, dtype=np.float64) * self.dt
 
     @property
     def length(self) -> float:
@@ -154,7 +161,7 @@ def _sample(
             f"{name}: duration {duration} s must be a whole number (>= 1) of control periods "
             f"dt = {dt} s"
         )
-    t = np.arange(steps + 1) * dt
+    t = np.arange(steps + 1, dtype=np.float64) * dt
     x, y = position(t)
     return Reference.from_positions(x, y, dt, name=name)
 
@@ -175,10 +182,14 @@ def lemniscate(
     """
     cx, cy = (float(c) for c in center)
     ax, ay = (float(a) for a in amplitude)
-    w = 2.0 * math.pi / duration
+    # The angular rate is computed inside the lambda, which _sample calls only after it has
+    # validated ``duration``: computing it here raised ZeroDivisionError for duration = 0.
     return _sample(
         "lemniscate",
-        lambda t: (cx + ax * np.sin(w * t), cy + ay * np.sin(2.0 * w * t)),
+        lambda t: (
+            cx + ax * np.sin(2.0 * math.pi / duration * t),
+            cy + ay * np.sin(2.0 * (2.0 * math.pi / duration) * t),
+        ),
         duration, dt,
     )
 
@@ -209,7 +220,7 @@ def square(
     corners = np.array(
         [[0, 0], [side, 0], [side, side], [0, side], [0, 0]], dtype=np.float64
     ) + np.array([ox, oy])
-    times = np.arange(5) * side / speed
+    times = np.arange(5, dtype=np.float64) * side / speed
     return _sample("square", _polyline_position(times, corners), float(times[-1]), dt)
 
 
@@ -278,9 +289,13 @@ def waypoints(points: ArrayLike, dt: float = 0.5) -> Reference:
     try:
         pts = np.array(points, dtype=np.float64)
     except (TypeError, ValueError) as error:
-        raise TypeError(f"waypoints must be (N, 3) rows of numbers (t, x, y), got {points!r}") from error
+        raise TypeError(
+            f"waypoints must be (N, 3) rows of numbers (t, x, y), got {points!r}"
+        ) from error
     if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
-        raise ValueError(f"waypoints must be (N, 3) rows (t, x, y) with N >= 2, got shape {pts.shape}")
+        raise ValueError(
+            f"waypoints must be (N, 3) rows (t, x, y) with N >= 2, got shape {pts.shape}"
+        )
     if not np.all(np.isfinite(pts)):
         raise ValueError("waypoints must be finite")
     if pts[0, 0] != 0.0:
