@@ -236,7 +236,7 @@ def wheel_speeds(v: Any, omega: Any, params: RobotParams) -> tuple[Any, Any]:
 def step(
     state: tuple[Any, Any, Any, Any, Any],
     torque: tuple[Any, Any],
-    t0: float,
+    t0: Any,
     params: RobotParams,
     disturbance: Disturbance,
     quadrature: Quadrature,
@@ -249,7 +249,8 @@ def step(
     Args:
         state: (x, y, theta, v, omega) [m, m, rad, m/s, rad/s]: floats, or (N,) arrays.
         torque: (tau_L, tau_R) [N·m] applied over the period, before the disturbance.
-        t0: time at the start of the period [s] (the disturbance's phase).
+        t0: time at the start of the period [s] (the disturbance's phase); a float, or an
+            (N,) array with ``xp=numpy``.
         params: the robot's true parameters.
         disturbance: the additive disturbance.
         quadrature: nodes over the period; its ``dt`` is the control period [s].
@@ -271,15 +272,16 @@ def step(
     if mode == "torque":
         dv = (a1 + a2) * params.linear_gain
         dw = (a2 - a1) * params.angular_gain
-    cos0 = math.cos(f * t0)
+    # t0 may be an array (rows of a vector env at different times): use xp throughout.
+    cos0: Any = cos(f * t0) if mode != "none" else 0.0
 
-    def primitive(s: float) -> float:  # ∫_{t0}^{t0+s} sin(f u) du
-        return (cos0 - math.cos(f * (t0 + s))) / f if f != 0.0 else 0.0
+    def primitive(s: float) -> Any:  # ∫_{t0}^{t0+s} sin(f u) du
+        return (cos0 - cos(f * (t0 + s))) / f if f != 0.0 else 0.0
 
-    def primitive2(s: float) -> float:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w) dw du
+    def primitive2(s: float) -> Any:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w) dw du
         if f == 0.0:
             return 0.0
-        return (cos0 * s - (math.sin(f * (t0 + s)) - math.sin(f * t0)) / f) / f
+        return (cos0 * s - (sin(f * (t0 + s)) - sin(f * t0)) / f) / f
 
     sum_x: Any = 0.0
     sum_y: Any = 0.0
@@ -287,7 +289,7 @@ def step(
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
         if mode == "velocity":
-            speed = speed + a1 * math.sin(f * (t0 + s))
+            speed = speed + a1 * sin(f * (t0 + s))
             heading = heading + a2 * primitive(s)
         elif mode == "torque":
             speed = speed + dv * primitive(s)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, SupportsFloat
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -167,7 +167,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     # Ts = 0.5 s: 2 frames per second plays an episode in real time.
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
 
     def __init__(
         self,

@@ -1,0 +1,299 @@
+"""Throughput of the environments against Gymnasium references measured in the same process.
+
+Usage::
+
+    python benchmarks/bench_env.py [--quick] [--json FILE] [--no-profile]
+
+Prints three tables:
+
+(a) single env steps/s: ``gym.make("gym_cnc/LemniscateObstacle-v0")`` against
+    ``gym.make("Pendulum-v1")`` and their ratio (target >= 0.25);
+(b) robot-steps/s of ``TrackingVectorEnv`` (``gym.make_vec(..., "vector_entry_point")``) at
+    1, 64, 1024 and 4096 robots against Gymnasium's ``CartPoleVectorEnv`` at the same sizes
+    (target >= 1 M robot-steps/s at 4096 for LemniscateObstacle-v0);
+(c) a few other ids at 1024 robots;
+
+then a short cProfile of the 4096-robot vector env: where its time goes.
+
+Each number is the best of ``repeats`` timed runs (``time.perf_counter``) of at least
+``duration`` seconds, stepping with a fixed pre-generated array of uniform random actions and
+resetting single envs when an episode ends (vector envs reset themselves). A vector step counts
+``num_envs`` robot-steps, rows being auto-reset included, as for CartPole. Ratios are taken
+between runs of the same process, so they are the numbers to compare across machines; the
+load average is printed because other processes on the machine slow every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import dataclasses
+import io
+import json
+import os
+import platform
+import pstats
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import gym_cnc
+
+OUR_ID = "gym_cnc/LemniscateObstacle-v0"
+SIZES = (1, 64, 1024, 4096)
+
+
+@dataclasses.dataclass
+class Args:
+    quick: bool = False
+    """shorter runs (about 0.3 s each, 2 repeats) for a smoke check"""
+    json: str | None = None
+    """also write the results to this JSON file"""
+    profile: bool = True
+    """profile the 4096-robot vector env and print the functions that take the time"""
+    duration: float = 1.0
+    """least seconds per timed run"""
+    repeats: int = 3
+    """timed runs per measurement; the best one is reported"""
+    seed: int = 0
+    """seed of the environments and of the action array"""
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="short runs, for a smoke check")
+    parser.add_argument("--json", metavar="FILE", default=None, help="write results as JSON")
+    parser.add_argument("--no-profile", dest="profile", action="store_false", help="skip cProfile")
+    parser.add_argument("--duration", type=float, default=None, help="least seconds per run")
+    parser.add_argument("--repeats", type=int, default=None, help="runs per measurement")
+    parser.add_argument("--seed", type=int, default=0)
+    ns = parser.parse_args(argv)
+    duration = ns.duration if ns.duration is not None else (0.3 if ns.quick else 1.0)
+    repeats = ns.repeats if ns.repeats is not None else (2 if ns.quick else 3)
+    return Args(
+        quick=ns.quick,
+        json=ns.json,
+        profile=ns.profile,
+        duration=duration,
+        repeats=repeats,
+        seed=ns.seed,
+    )
+
+
+def best_rate(run: Callable[[int], int], duration: float, repeats: int) -> float:
+    """Best units/s over ``repeats`` runs of ``run(steps) -> units`` lasting >= duration s."""
+    steps = 8
+    while True:  # calibrate: grow the step count until one run lasts about a tenth of duration
+        start = time.perf_counter()
+        run(steps)
+        if time.perf_counter() - start > 0.1 * duration or steps > 1 << 24:
+            break
+        steps *= 2
+    per_step = (time.perf_counter() - start) / steps
+    steps = max(steps, int(duration / max(per_step, 1e-9)))
+    best = 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        units = run(steps)
+        best = max(best, units / (time.perf_counter() - start))
+    return best
+
+
+def single_env_runner(env_id: str, seed: int) -> tuple[Callable[[int], int], gym.Env]:
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(1024)]
+
+    def run(steps: int) -> int:
+        for i in range(steps):
+            _, _, terminated, truncated, _ = env.step(actions[i & 1023])
+            if terminated or truncated:
+                env.reset()
+        return steps
+
+    return run, env
+
+
+def vector_env_runner(
+    env_id: str, n: int, seed: int
+) -> tuple[Callable[[int], int], gym.vector.VectorEnv]:
+    envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    envs.reset(seed=seed)
+    envs.action_space.seed(seed)
+    actions = [envs.action_space.sample() for _ in range(16)]
+
+    def run(steps: int) -> int:
+        for i in range(steps):
+            envs.step(actions[i & 15])
+        return steps * n
+
+    return run, envs
+
+
+def mean_episode_length(env_id: str, seed: int, episodes: int = 20) -> float:
+    """Mean length of random-action episodes (short episodes mean many resets in a run)."""
+    env = gym.make(env_id)
+    env.action_space.seed(seed)
+    total = 0
+    for e in range(episodes):
+        env.reset(seed=seed + e)
+        while True:
+            total += 1
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            if terminated or truncated:
+                break
+    env.close()
+    return total / episodes
+
+
+def profile_vector(env_id: str, n: int, seed: int, steps: int, top: int = 12) -> dict[str, Any]:
+    """cProfile of ``steps`` vector steps: the functions with the most own time, and own time
+    summed by source file (``<numpy>`` for numpy's C functions and Python wrappers)."""
+    run, envs = vector_env_runner(env_id, n, seed)
+    run(5)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run(steps)
+    profiler.disable()
+    envs.close()
+    stats = pstats.Stats(profiler, stream=io.StringIO()).stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in stats.values()) or 1.0
+    functions = []
+    by_file: dict[str, float] = {}
+    for (path, line, name), (_, calls, own, cumulative, _) in stats.items():
+        file = os.path.basename(path) if line else "<numpy>"
+        if "numpy" in path:
+            file = "<numpy>"
+        by_file[file] = by_file.get(file, 0.0) + own / total
+        functions.append(
+            {
+                "function": f"{os.path.basename(path)}:{line}({name})" if line else name,
+                "calls_per_step": calls / steps,
+                "own_ms_per_step": 1e3 * own / steps,
+                "cumulative_ms_per_step": 1e3 * cumulative / steps,
+                "own_share": own / total,
+            }
+        )
+    functions.sort(key=lambda r: -r["own_ms_per_step"])
+    ranked = dict(sorted(by_file.items(), key=lambda kv: -kv[1])[:6])
+    return {"ms_per_step": 1e3 * total / steps, "functions": functions[:top], "by_file": ranked}
+
+
+def main(args: Args) -> dict[str, Any]:
+    results: dict[str, Any] = {
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "gym_cnc": gym_cnc.__version__,
+        "machine": platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_average_start": os.getloadavg()[0],
+        "duration": args.duration,
+        "repeats": args.repeats,
+    }
+    print(
+        f"python {results['python']}, numpy {results['numpy']}, gymnasium "
+        f"{results['gymnasium']}, {results['cpus']} CPUs, load average "
+        f"{results['load_average_start']:.2f}; best of {args.repeats} runs of >= "
+        f"{args.duration} s\n"
+    )
+
+    # (a) one env through gym.make, wrappers included.
+    rates = {}
+    for env_id in (OUR_ID, "Pendulum-v1"):
+        run, env = single_env_runner(env_id, args.seed)
+        rates[env_id] = best_rate(run, args.duration, args.repeats)
+        env.close()
+    ratio = rates[OUR_ID] / rates["Pendulum-v1"]
+    episode = mean_episode_length(OUR_ID, args.seed)
+    results["single"] = {
+        "ours": rates[OUR_ID],
+        "pendulum": rates["Pendulum-v1"],
+        "ratio": ratio,
+        "target_ratio": 0.25,
+        "mean_random_episode_length": episode,
+    }
+    print("(a) single env, gym.make, steps/s")
+    print(f"| {'env':32} | {'steps/s':>10} |")
+    print(f"|{'-' * 34}|{'-' * 12}|")
+    print(f"| {OUR_ID:32} | {rates[OUR_ID]:10.0f} |")
+    print(f"| {'Pendulum-v1':32} | {rates['Pendulum-v1']:10.0f} |")
+    print(
+        f"ratio {ratio:.2f} (target >= 0.25); random-action episodes of {OUR_ID} last "
+        f"{episode:.1f} steps (resets included in the timing)\n"
+    )
+
+    # (b) vector envs.
+    rows: list[dict[str, Any]] = []
+    for n in SIZES:
+        run, envs = vector_env_runner(OUR_ID, n, args.seed)
+        ours = best_rate(run, args.duration, args.repeats)
+        envs.close()
+        run, envs = vector_env_runner("CartPole-v1", n, args.seed)
+        cartpole = best_rate(run, args.duration, args.repeats)
+        envs.close()
+        rows.append({"num_envs": n, "ours": ours, "cartpole": cartpole, "ratio": ours / cartpole})
+    results["vector"] = rows
+    print(
+        f"(b) vector envs, make_vec(vector_entry_point), robot-steps/s ({OUR_ID} vs "
+        "CartPoleVectorEnv)"
+    )
+    print(f"| {'robots':>6} | {'ours':>12} | {'CartPole':>12} | {'ratio':>6} |")
+    print(f"|{'-' * 8}|{'-' * 14}|{'-' * 14}|{'-' * 8}|")
+    for row in rows:
+        print(
+            f"| {row['num_envs']:6d} | {row['ours']:12.0f} | {row['cartpole']:12.0f} | "
+            f"{row['ratio']:6.3f} |"
+        )
+    at_4096 = rows[-1]["ours"]
+    print(f"at 4096 robots: {at_4096 / 1e6:.2f} M robot-steps/s (target >= 1 M)\n")
+
+    # (c) other ids: no obstacle (no range queries), and drawn scenarios (per-row Python resets).
+    others: list[dict[str, Any]] = []
+    for env_id in (
+        "gym_cnc/Lemniscate-v0",
+        "gym_cnc/SquareObstacle-v0",
+        "gym_cnc/RandomTracking-v0",
+    ):
+        run, envs = vector_env_runner(env_id, 1024, args.seed)
+        others.append(
+            {"env": env_id, "num_envs": 1024, "ours": best_rate(run, args.duration, args.repeats)}
+        )
+        envs.close()
+    results["other_ids"] = others
+    print("(c) other ids at 1024 robots, robot-steps/s")
+    for other in others:
+        print(f"| {other['env']:32} | {other['ours']:12.0f} |")
+    print()
+
+    if args.profile:
+        steps = 50 if args.quick else 200
+        prof = profile_vector(OUR_ID, 4096, args.seed, steps)
+        results["profile_4096"] = prof
+        print(f"profile of {OUR_ID} at 4096 robots ({steps} steps), by own time:")
+        print(f"| {'function':58} | {'calls/step':>10} | {'own ms/step':>11} | {'share':>6} |")
+        print(f"|{'-' * 60}|{'-' * 12}|{'-' * 13}|{'-' * 8}|")
+        for entry in prof["functions"]:
+            print(
+                f"| {entry['function'][:58]:58} | {entry['calls_per_step']:10.1f} | "
+                f"{entry['own_ms_per_step']:11.3f} | {entry['own_share']:6.1%} |"
+            )
+        shares = ", ".join(f"{name} {share:.0%}" for name, share in prof["by_file"].items())
+        print(f"own time by file: {shares}\n")
+
+    results["load_average_end"] = os.getloadavg()[0]
+    print(f"load average at the end: {results['load_average_end']:.2f}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as handle:
+            json.dump(results, handle, indent=2)
+        print(f"wrote {args.json}")
+    return results
+
+
+if __name__ == "__main__":
+    main(parse_args())

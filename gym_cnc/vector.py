@@ -1,0 +1,660 @@
+"""The batched numpy vector environment: N robots, one per row, the single env's physics.
+
+:class:`TrackingVectorEnv` steps N copies of :class:`gym_cnc.env.TrackingEnv` at once and
+:class:`RandomTrackingVectorEnv` N copies of :class:`gym_cnc.random_env.RandomTrackingEnv`.
+Every row gives what a single env reset with the same seed gives (observation, reward,
+termination, truncation and info), because both call the same functions:
+
+* the plant, eqs. 2–3: :func:`gym_cnc.dynamics.step` with ``xp=numpy`` on (N,) arrays;
+* the reward: :func:`gym_cnc.rewards.reward_terms` with ``xp=numpy``;
+* clearance and range sensing: :func:`gym_cnc.geometry.padded_signed_distance` and
+  :func:`gym_cnc.geometry.padded_ray_distance` over all robots × polygons × edges at once;
+* the scenarios: the public ``sample_scenario(rng)`` of one template single env.
+
+Registered as the ``vector_entry_point`` of every id, so
+``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` builds one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import error, spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from gym_cnc import dynamics
+from gym_cnc.env import TrackingEnv
+from gym_cnc.geometry import (
+    FloatArray,
+    padded_ray_distance,
+    padded_signed_distance,
+    wrap_angle_batch,
+)
+from gym_cnc.random_env import RandomTrackingEnv
+from gym_cnc.rewards import REWARD_TERMS, reward_terms
+from gym_cnc.scenario import Scenario, Task
+
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+State = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+
+_INFO_KEYS: tuple[str, ...] = (
+    "pose",
+    "reference_pose",
+    "time",
+    "torque",
+    "velocity",
+    "collided",
+    "clearance",
+    "tracking_error",
+)
+
+
+_REF_COLUMNS = 6
+
+
+def _reference_table(scenario: Scenario) -> FloatArray:
+    """(K, 6) columns x_r, y_r, theta_r, v_r, omega_r and theta_r wrapped to [-pi, pi)."""
+    ref = scenario.reference.as_array()
+    return np.concatenate((ref, wrap_angle_batch(ref[:, 2])[:, None]), axis=1)
+
+
+class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+    """N torque-driven robots tracking their references, batched in numpy (one robot a row).
+
+    ## Description
+
+    Row i behaves exactly like a :class:`~gym_cnc.env.TrackingEnv` built with the same keyword
+    arguments, wrapped in ``TimeLimit(max_episode_steps)`` when that is given, and reset with
+    seed ``s + i``: same observation (float32, equal or within an ulp), reward, ``terminated``,
+    ``truncated`` and info values (float64, equal to ~1e-12 relative; numpy's ``sin``/``cos``
+    may differ from ``math``'s in the last bit). ``tests/test_vector.py`` checks this step for
+    step against Gymnasium's ``SyncVectorEnv`` of single envs, auto-resets included.
+
+    One template single env is built from the keyword arguments: it validates them and supplies
+    the scenarios (``template.sample_scenario(rng)``) and every setting. The robot, the
+    disturbance and the control period Ts are shared by all rows (they come from the template's
+    scenario); each row has its own reference, obstacles, arena and initial pose.
+
+    ## Spaces
+
+    | attribute                 | value                                             |
+    |---------------------------|---------------------------------------------------|
+    | single_action_space       | ``Box(-1, 1, (2,), float32)``: normalised (tau_L, tau_R) |
+    | action_space              | ``Box(-1, 1, (N, 2), float32)``                   |
+    | single_observation_space  | the single env's ``Box(float32)``, (D,), D = 21 by default |
+    | observation_space         | ``Box(float32)`` of shape (N, D)                  |
+
+    Actions are an (N, 2) array-like; each row is scaled to tau = a · torque_limit [N·m].
+    Values outside [-1, 1] are clipped; NaN or infinite values (in any row, also one about to
+    be reset) raise ``ValueError``, as does any other shape than (N, 2).
+
+    ## Step, termination and auto-reset
+
+    ``step`` returns ``(obs (N, D) float32, reward (N,) float64, terminated (N,) bool,
+    truncated (N,) bool, info)``. ``terminated``: the footprint touches an obstacle (when
+    ``terminate_on_collision``) or the robot leaves its row's arena. ``truncated``: the row's last
+    reference sample is reached and it did not terminate, or ``max_episode_steps`` steps have
+    been taken (the time limit is checked as Gymnasium's ``TimeLimit`` does, regardless of
+    ``terminated``).
+
+    Auto-reset follows ``AutoresetMode.NEXT_STEP`` (as Gymnasium's ``CartPoleVectorEnv``): a
+    row that ended at step t is reset at step t + 1 instead of being stepped. Its action is
+    ignored; it returns the reset observation, reward 0 and ``terminated = truncated = False``.
+    A fixed-scenario env resets a row by copying its initial state; ``RandomTrackingVectorEnv``
+    draws the row's next scenario from the row's own generator, which is the only per-row
+    Python work of a step.
+
+    ## Info
+
+    A dict of arrays, one entry per row, with the single env's keys and, as Gymnasium's
+    ``SyncVectorEnv`` does, a boolean mask ``_<key>`` telling which rows have the key:
+
+    | key             | shape   | meaning                                          | unit       |
+    |-----------------|---------|--------------------------------------------------|------------|
+    | pose            | (N, 3)  | true (x, y, theta), theta wrapped to [-π, π)     | m, m, rad  |
+    | reference_pose  | (N, 3)  | (x_r, y_r, theta_r) at the same instant          | m, m, rad  |
+    | time            | (N,)    | t = k Ts                                         | s          |
+    | torque          | (N, 2)  | applied (tau_L, tau_R), before any disturbance   | N·m        |
+    | velocity        | (N, 2)  | (v, omega)                                       | m/s, rad/s |
+    | collided        | (N,)    | the footprint touches an obstacle                | bool       |
+    | clearance       | (N,)    | footprint-to-nearest-obstacle gap (inf if none)  | m          |
+    | tracking_error  | (N,)    | distance to the reference point                  | m          |
+    | reward_<term>   | (N,)    | each reward term; 0 and masked out in reset rows | -          |
+
+    ``reward_<term>`` is absent from ``reset``'s info and from a step where every row resets.
+
+    ## Seeding
+
+    ``reset(seed=s)`` gives row i the generator ``gymnasium.utils.seeding.np_random(s + i)``,
+    the one a single env reset with seed s + i gets; ``reset(seed=[s_0, ..., s_{N-1}])`` gives
+    row i ``s_i`` (None: keep the row's generator). Each row keeps drawing from its own
+    generator at later auto-resets, so the scenarios of ``RandomTrackingVectorEnv`` follow those
+    of the single envs. ``options={"reset_mask": mask}`` ((N,) bool) resets only those rows.
+
+    ## Performance
+
+    ``benchmarks/bench_env.py`` measures it. A step is a fixed number of numpy calls on (N,)
+    and (N, P, V) arrays, so small N pays their overhead (use the single env for one robot).
+    Robots whose nearest obstacle lies beyond ``sensor_range`` are not ray-cast: they read 1
+    exactly.
+
+    ## Arguments
+
+    * ``num_envs``: N, the number of robots (>= 1).
+    * ``render_mode``: must be None (render a single env instead).
+    * ``max_episode_steps``: optional time limit per episode [steps] (``gym.make_vec`` passes
+      the id's).
+    * every other keyword: those of :class:`~gym_cnc.env.TrackingEnv`
+      (:class:`~gym_cnc.random_env.RandomTrackingEnv` for ``RandomTrackingVectorEnv``).
+
+    ## Version history
+
+    * v0: initial version.
+
+    ## Example
+
+    >>> import gymnasium as gym, gym_cnc
+    >>> envs = gym.make_vec("gym_cnc/LemniscateObstacle-v0", num_envs=3,
+    ...                     vectorization_mode="vector_entry_point")
+    >>> obs, info = envs.reset(seed=0)
+    >>> obs.shape, info["pose"].shape
+    ((3, 21), (3, 3))
+    >>> obs, reward, terminated, truncated, info = envs.step(np.zeros((3, 2), np.float32))
+    >>> reward.shape, info["time"].tolist()
+    ((3,), [0.5, 0.5, 0.5])
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 - Gymnasium's convention
+        "render_modes": [],
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+    }
+    env_class: type[TrackingEnv] = TrackingEnv
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or (num_envs < 1)
+        ):
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError(
+                f"render_mode must be None ({type(self).__name__} does not render; render a "
+                f"single env instead), got {render_mode!r}"
+            )
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool)
+            or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):
+            raise ValueError(
+                f"max_episode_steps must be an integer >= 1 or None, got {max_episode_steps!r}"
+            )
+        self.num_envs = int(num_envs)
+        self.render_mode = None
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+
+        template = self.env_class(**kwargs)
+        self.template: TrackingEnv = template
+        scenario = template.scenario
+        self._robot = scenario.robot
+        self._disturbance = scenario.disturbance
+        self._control_dt = scenario.control_dt
+        self._quadrature = dynamics.Quadrature.make(scenario.control_dt, template.quadrature_panels)
+        self._weights = template.reward_weights
+        self._terminate_on_collision = template.terminate_on_collision
+        self._arena_margin = template.arena_margin
+        self._sensor_angles = np.array(template.sensor_angles, dtype=np.float64)
+        self._sensor_scale = 1.0 / template.sensor_range
+        self._sensor_range = template.sensor_range
+        # Reference rows looked up per step: the current sample and the previews.
+        self._lookahead = np.array((0, *template.preview_steps), dtype=np.int64)
+        # A subclass that does not override sample_scenario keeps one scenario for ever.
+        self._fixed = type(template).sample_scenario is TrackingEnv.sample_scenario
+
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.single_observation_space = template.observation_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+
+        n = self.num_envs
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._tasks: list[Task] = [template.task] * n
+        self._last = np.zeros(n, dtype=np.int64)
+        self._arena = np.zeros((n, 4))
+        self._initial_pose = np.zeros((n, 3))
+        self._has_obstacles = np.zeros(n, dtype=bool)
+        self._ref = np.zeros((n, 2, _REF_COLUMNS))  # (rows, K_max, 6), see _reference_table
+        self._polys = np.zeros((n, 0, 3, 2))  # (rows, P_max, V_max, 2), ObstacleMap.padded
+        self._mask = np.zeros((n, 0, 3), dtype=bool)
+        if self._fixed:
+            # One shared table: rows index it with base 0 and broadcast over obstacles.
+            self._ref = _reference_table(scenario)[None]
+            polys, mask = scenario.obstacles.padded()
+            self._polys, self._mask = polys[None], mask[None]
+            self._write_task_rows(np.arange(n), [scenario] * n, [template.task] * n)
+        self._row_base = np.zeros((n, 1), dtype=np.int64)
+        self._update_row_base()
+
+        self._state: State | None = None
+        self._k = np.zeros(n, dtype=np.int64)
+        self._action = np.zeros((n, 2))
+        self._torque = np.zeros((n, 2))
+        self._prev_done = np.zeros(n, dtype=bool)
+
+    # -- Gymnasium API ---------------------------------------------------------------------
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every row (or the rows of ``options["reset_mask"]``).
+
+        Args:
+            seed: None (keep each row's generator, drawing a random seed where it has none),
+                an int s (row i gets s + i) or a sequence of N ints or None.
+            options: ``{"reset_mask": (N,) bool array}`` to reset only some rows; other
+                options are ignored, as in the single env.
+
+        Returns:
+            (observations (N, D) float32, info): the info of every row, its masks true for the
+            reset rows.
+        """
+        seeds = self._row_seeds(seed)
+        super().reset(seed=seeds[0] if isinstance(seed, (int, np.integer)) else None)
+        rows_mask = self._reset_mask(options)
+        if self._state is None and not rows_mask.all():
+            raise error.ResetNeeded("the first reset() must reset every row (no reset_mask)")
+        rows = np.flatnonzero(rows_mask)
+        if not self._fixed:
+            for i in rows:
+                if seeds[i] is not None or self._rngs[i] is None:
+                    self._rngs[i], _ = seeding.np_random(seeds[i])
+            self._draw_scenarios(rows)
+        if self._state is None:
+            n = self.num_envs
+            self._state = tuple(np.zeros(n) for _ in range(5))  # type: ignore[assignment]
+        self._reset_rows(rows)
+        self._prev_done[rows_mask] = False
+
+        x, y, _, _, _ = self._current_state()
+        lookup = self._lookup()
+        nearest = self._nearest(x, y)
+        clearance = nearest - self._robot.footprint_radius
+        distance = np.hypot(lookup[:, 0, 0] - x, lookup[:, 0, 1] - y)
+        obs = self._observation(lookup, nearest)
+        info = self._info(lookup, clearance, clearance <= 0.0, distance, rows_mask)
+        return obs, info
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, FloatArray, BoolArray, BoolArray, dict[str, Any]]:
+        """Step every row; rows that ended at the previous step are reset instead.
+
+        Args:
+            actions: (N, 2) normalised wheel torques (a_L, a_R), clipped to [-1, 1].
+
+        Returns:
+            (observations (N, D) float32, rewards (N,), terminated (N,), truncated (N,), info).
+
+        Raises:
+            ValueError: actions of another shape than (N, 2), or NaN/infinite.
+            gymnasium.error.ResetNeeded: ``step`` before the first ``reset``.
+        """
+        if self._state is None:
+            raise error.ResetNeeded("call reset() before step()")
+        clipped = self._check_actions(actions)
+        resetting = self._prev_done
+        any_reset = bool(resetting.any())
+        previous = self._action
+        self._action = clipped
+        self._torque = clipped * self._robot.torque_limit
+        self._state = self._integrate(self._state, self._torque, self._k)
+        self._k = self._k + 1
+        if any_reset:
+            rows = np.flatnonzero(resetting)
+            if not self._fixed:
+                self._draw_scenarios(rows)
+            self._reset_rows(rows)
+
+        x, y, theta, _, _ = self._state
+        lookup = self._lookup()
+        nearest = self._nearest(x, y)
+        clearance = nearest - self._robot.footprint_radius
+        collided = clearance <= 0.0
+        distance = np.hypot(lookup[:, 0, 0] - x, lookup[:, 0, 1] - y)
+        terms = reward_terms(
+            distance,
+            wrap_angle_batch(lookup[:, 0, 2] - theta),
+            (self._action[:, 0], self._action[:, 1]),
+            (previous[:, 0], previous[:, 1]),
+            collided,
+            self._weights,
+            xp=np,
+        )
+        terminated, truncated = self._episode_end(x, y, collided)
+        if any_reset:
+            for term in terms:
+                term[resetting] = 0.0
+            terminated[resetting] = False
+            truncated[resetting] = False
+        reward = terms[0] + terms[1] + terms[2] + terms[3] + terms[4]
+        self._prev_done = terminated | truncated
+
+        obs = self._observation(lookup, nearest)
+        info = self._info(lookup, clearance, collided, distance, np.ones(self.num_envs, bool))
+        stepped = ~resetting
+        if stepped.any():  # as SyncVectorEnv: a key is present when some row has it
+            for name, term in zip(REWARD_TERMS, terms, strict=True):
+                info[f"reward_{name}"] = term
+                info[f"_reward_{name}"] = stepped.copy()
+        return obs, reward, terminated, truncated, info
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self.template.close()
+
+    # -- for controllers and plots ---------------------------------------------------------
+
+    @property
+    def state(self) -> FloatArray:
+        """(N, 5) true states (x, y, theta, v, omega) [m, m, rad, m/s, rad/s], theta unwrapped."""
+        return np.stack(self._current_state(), axis=1)
+
+    @property
+    def step_index(self) -> IntArray:
+        """(N,) k, the index of each row's current reference sample."""
+        return self._k.copy()
+
+    def task(self, index: int) -> Task:
+        """Privileged knowledge about row ``index``'s episode (see ``TrackingEnv.task``)."""
+        if not (isinstance(index, (int, np.integer)) and 0 <= index < self.num_envs):
+            raise ValueError(f"index must be an integer in [0, {self.num_envs}), got {index!r}")
+        return self._tasks[int(index)]
+
+    # -- pieces of the pipeline ------------------------------------------------------------
+
+    def _current_state(self) -> State:
+        if self._state is None:
+            raise error.ResetNeeded("call reset() first")
+        return self._state
+
+    def _row_seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(n)]
+        if isinstance(seed, (str, bytes)) or not isinstance(seed, Sequence):
+            raise TypeError(f"seed must be None, an int or a list of {n} ints/None, got {seed!r}")
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed must hold num_envs={n} entries, got {len(seeds)}: {seed!r}")
+        for i, s in enumerate(seeds):
+            if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer))):
+                raise TypeError(f"seed[{i}] must be an int or None, got {s!r}")
+        return [None if s is None else int(s) for s in seeds]
+
+    def _reset_mask(self, options: dict[str, Any] | None) -> BoolArray:
+        n = self.num_envs
+        if options is None or "reset_mask" not in options:
+            return np.ones(n, dtype=bool)
+        mask = options["reset_mask"]
+        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (n,)):
+            got = (
+                f"{mask.dtype} array of shape {mask.shape}"
+                if isinstance(mask, np.ndarray)
+                else type(mask).__name__
+            )
+            raise ValueError(
+                f"options['reset_mask'] must be a bool numpy array of shape ({n},), got a {got}"
+            )
+        if not mask.any():
+            raise ValueError("options['reset_mask'] must select at least one row, got none")
+        return mask.copy()
+
+    def _check_actions(self, actions: Any) -> FloatArray:
+        shape = (self.num_envs, 2)
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ValueError(
+                f"actions must be an array of shape {shape} (normalised tau_L, tau_R per row), "
+                f"got a {type(actions).__name__} that is not numeric"
+            ) from err
+        if a.shape != shape:
+            raise ValueError(
+                f"actions must have shape {shape} (normalised tau_L, tau_R per row), "
+                f"got shape {a.shape}"
+            )
+        finite = np.isfinite(a)
+        if not finite.all():
+            bad = np.flatnonzero(~finite.all(axis=1)).tolist()
+            raise ValueError(f"actions must be finite, got NaN or inf in rows {bad}")
+        # min(max(a, -1), 1) as in the single env; np.clip costs ~30 µs on small arrays.
+        return np.minimum(np.maximum(a, -1.0), 1.0)
+
+    def _integrate(self, state: State, torque: FloatArray, k: IntArray) -> State:
+        """Eqs. 2–3 over one control period for every row (``gym_cnc.dynamics.step``)."""
+        return dynamics.step(
+            state, (torque[:, 0], torque[:, 1]), k * self._control_dt, self._robot,
+            self._disturbance, self._quadrature, xp=np,
+        )
+
+    def _reset_rows(self, rows: IntArray) -> None:
+        """Put the rows (indices) at their initial pose, at rest, at sample 0."""
+        state = self._current_state()
+        pose = self._initial_pose[rows]
+        for j in range(3):
+            state[j][rows] = pose[:, j]
+        state[3][rows] = 0.0
+        state[4][rows] = 0.0
+        self._k[rows] = 0
+        self._action[rows] = 0.0
+        self._torque[rows] = 0.0
+
+    def _lookup(self) -> FloatArray:
+        """(N, 1 + len(preview_steps), 6) reference rows at k and at k + preview (clamped)."""
+        index = np.minimum(self._k[:, None] + self._lookahead, self._last[:, None])
+        table = self._ref.reshape(-1, _REF_COLUMNS)
+        return np.take(table, self._row_base + index, axis=0)
+
+    def _nearest(self, x: FloatArray, y: FloatArray) -> FloatArray:
+        """(N,) signed distance from each robot's centre to its nearest obstacle [m] (or inf)."""
+        if self._polys.shape[1] == 0:
+            return np.full(self.num_envs, math.inf)
+        points = np.stack((x, y), axis=1)
+        distance = padded_signed_distance(points, self._polys, self._mask)
+        return np.min(distance, axis=1)
+
+    def _ranges(
+        self, x: FloatArray, y: FloatArray, theta: FloatArray, nearest: FloatArray
+    ) -> FloatArray:
+        """(N, R) range readings divided by sensor_range: 1 where nothing is within range.
+
+        Only robots with an obstacle nearer than ``sensor_range`` are ray-cast: along any ray
+        the first hit lies at least the centre's distance to the polygon away, so the others
+        read ``sensor_range`` exactly (the margin covers rounding in the hit distance).
+        """
+        n_rays = len(self._sensor_angles)
+        if self._polys.shape[1] == 0:
+            return np.ones((self.num_envs, n_rays))
+        ranges = np.full((self.num_envs, n_rays), self._sensor_range)
+        near = np.flatnonzero(nearest < self._sensor_range * (1.0 + 1e-9) + 1e-12)
+        if len(near):
+            heading = theta[near, None] + self._sensor_angles
+            directions = np.stack((np.cos(heading), np.sin(heading)), axis=-1)
+            origins = np.stack((x[near], y[near]), axis=1)
+            per_row = self._polys.shape[0] > 1
+            ranges[near] = padded_ray_distance(
+                origins,
+                directions,
+                self._polys[near] if per_row else self._polys,
+                self._mask[near] if per_row else self._mask,
+                self._sensor_range,
+            )
+        scaled = ranges * self._sensor_scale
+        if self._fixed:
+            return scaled
+        # The single env reports exactly 1 without obstacles; max_range / max_range may not be.
+        return np.where(self._has_obstacles[:, None], scaled, 1.0)
+
+    def _episode_end(
+        self, x: FloatArray, y: FloatArray, collided: BoolArray
+    ) -> tuple[BoolArray, BoolArray]:
+        arena = self._arena
+        inside = (arena[:, 0] <= x) & (x <= arena[:, 1]) & (arena[:, 2] <= y) & (y <= arena[:, 3])
+        terminated = ~inside
+        if self._terminate_on_collision:
+            terminated |= collided
+        truncated = (self._k >= self._last) & ~terminated
+        if self.max_episode_steps is not None:
+            truncated |= self._k >= self.max_episode_steps
+        return terminated, truncated
+
+    def _observation(self, lookup: FloatArray, nearest: FloatArray) -> np.ndarray:
+        """(N, D) float32 observations, entry for entry those of ``TrackingEnv._observation``."""
+        x, y, theta, v, omega = self._current_state()
+        n_preview = len(self._lookahead) - 1
+        n_rays = len(self._sensor_angles)
+        # Written straight into float32: the same rounding as the single env's np.array(...).
+        obs = np.empty((self.num_envs, 10 + 2 * n_preview + n_rays), dtype=np.float32)
+        c, s = np.cos(theta), np.sin(theta)
+        dx = lookup[:, :, 0] - x[:, None]  # (N, 1 + n_preview)
+        dy = lookup[:, :, 1] - y[:, None]
+        forward = c[:, None] * dx + s[:, None] * dy
+        left = -s[:, None] * dx + c[:, None] * dy
+        e_theta = lookup[:, 0, 2] - theta
+        obs[:, 0] = forward[:, 0]
+        obs[:, 1] = left[:, 0]
+        obs[:, 2] = np.sin(e_theta)
+        obs[:, 3] = np.cos(e_theta)
+        obs[:, 4] = lookup[:, 0, 3]
+        obs[:, 5] = lookup[:, 0, 4]
+        obs[:, 6] = v
+        obs[:, 7] = omega
+        obs[:, 8:10] = self._action
+        obs[:, 10 : 10 + 2 * n_preview : 2] = forward[:, 1:]
+        obs[:, 11 : 11 + 2 * n_preview : 2] = left[:, 1:]
+        obs[:, 10 + 2 * n_preview :] = self._ranges(x, y, theta, nearest)
+        return obs
+
+    def _info(
+        self,
+        lookup: FloatArray,
+        clearance: FloatArray,
+        collided: BoolArray,
+        distance: FloatArray,
+        present: BoolArray,
+    ) -> dict[str, Any]:
+        x, y, theta, v, omega = self._current_state()
+        info: dict[str, Any] = {
+            "pose": np.stack((x, y, wrap_angle_batch(theta)), axis=1),
+            "reference_pose": np.stack((lookup[:, 0, 0], lookup[:, 0, 1], lookup[:, 0, 5]), axis=1),
+            "time": self._k * self._control_dt,
+            "torque": self._torque.copy(),
+            "velocity": np.stack((v, omega), axis=1),
+            "collided": collided,
+            "clearance": clearance,
+            "tracking_error": distance,
+        }
+        for key in _INFO_KEYS:
+            info[f"_{key}"] = present.copy()
+        return info
+
+    # -- per-row scenarios -----------------------------------------------------------------
+
+    def _draw_scenarios(self, rows: IntArray) -> None:
+        """Draw the next scenario of each row from its own generator and store it."""
+        scenarios = []
+        for i in rows:
+            rng = self._rngs[i]
+            if rng is None:
+                rng, _ = seeding.np_random()
+                self._rngs[i] = rng
+            scenarios.append(self.template.sample_scenario(rng))
+        self._write_scenarios(rows, scenarios)
+
+    def _write_scenarios(self, rows: IntArray, scenarios: list[Scenario]) -> None:
+        """Copy the scenarios' references and obstacles into the padded per-row tables."""
+        k_max = max(s.reference.num_samples for s in scenarios)
+        p_max = max(len(s.obstacles) for s in scenarios)
+        v_max = max([len(p) for s in scenarios for p in s.obstacles.polygons] + [3])
+        self._grow(k_max, p_max, v_max)
+        _, p_cap, v_cap, _ = self._polys.shape
+        tasks = []
+        for i, scenario in zip(rows, scenarios, strict=True):
+            ref = _reference_table(scenario)
+            self._ref[i, : len(ref)] = ref
+            self._ref[i, len(ref) :] = ref[-1]  # padding repeats the last sample
+            polys, mask = scenario.obstacles.padded(p_cap, v_cap)
+            self._polys[i] = polys
+            self._mask[i] = mask
+            tasks.append(scenario.task(self._arena_margin))
+        self._write_task_rows(rows, scenarios, tasks)
+
+    def _write_task_rows(
+        self, rows: IntArray, scenarios: Sequence[Scenario], tasks: Sequence[Task]
+    ) -> None:
+        for i, scenario, task in zip(rows, scenarios, tasks, strict=True):
+            self._tasks[i] = task
+            self._last[i] = scenario.reference.num_samples - 1
+            self._arena[i] = task.arena
+            self._initial_pose[i] = scenario.initial_pose
+            self._has_obstacles[i] = len(scenario.obstacles) > 0
+
+    def _grow(self, k_max: int, p_max: int, v_max: int) -> None:
+        """Enlarge the per-row tables to hold k_max samples, p_max polygons of v_max vertices."""
+        n, k_cap, _ = self._ref.shape
+        if k_max > k_cap:
+            k_new = max(k_max, k_cap + k_cap // 4)  # headroom: later draws rarely regrow
+            ref = np.empty((n, k_new, _REF_COLUMNS))
+            ref[:, :k_cap] = self._ref
+            ref[:, k_cap:] = self._ref[:, k_cap - 1 : k_cap]
+            self._ref = ref
+            self._update_row_base()
+        _, p_cap, v_cap, _ = self._polys.shape
+        if p_max > p_cap or v_max > v_cap:
+            p_new, v_new = max(p_max, p_cap), max(v_max, v_cap)
+            polys = np.zeros((n, p_new, v_new, 2))
+            mask = np.zeros((n, p_new, v_new), dtype=bool)
+            polys[:, :p_cap, :v_cap] = self._polys
+            polys[:, :p_cap, v_cap:] = self._polys[:, :, :1]  # padding repeats vertex 0
+            mask[:, :p_cap, :v_cap] = self._mask
+            self._polys, self._mask = polys, mask
+
+    def _update_row_base(self) -> None:
+        rows, k_cap, _ = self._ref.shape
+        if rows == 1:
+            self._row_base = np.zeros((self.num_envs, 1), dtype=np.int64)
+        else:
+            self._row_base = (np.arange(self.num_envs, dtype=np.int64) * k_cap)[:, None]
+
+
+class RandomTrackingVectorEnv(TrackingVectorEnv):
+    """:class:`TrackingVectorEnv` of :class:`~gym_cnc.random_env.RandomTrackingEnv` rows.
+
+    Each row draws a new reference, start pose and obstacles from its own generator at every
+    reset, as the single env does; the keyword arguments are ``RandomTrackingEnv``'s
+    (``max_obstacles``, ``pose_offset`` and those of :class:`~gym_cnc.env.TrackingEnv` but
+    ``trajectory``, ``obstacles``, ``initial_pose`` and ``scenario``). References of different
+    lengths are padded to the longest by repeating their last sample; obstacle maps by
+    ``ObstacleMap.padded``. Drawing a scenario is per-row Python and costs far more than a step
+    (see ``benchmarks/bench_env.py``).
+    """
+
+    env_class = RandomTrackingEnv
