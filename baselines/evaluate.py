@@ -1,0 +1,119 @@
+"""Evaluate a policy: ``python -m baselines.evaluate --policy NAME --env ID --episodes N``.
+
+Prints the mean of :func:`gym_cnc.evaluation.metrics` over the episodes (eq. 41's MSE per
+component against the environment's reference and, for re-planning policies, against the
+re-planned one), optionally writes them as JSON and the first episode's trajectory as CSV.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import gym_cnc  # noqa: F401  (registers the ids)
+from baselines.policies import POLICIES, make_policy
+from gym_cnc.evaluation import Episode, metrics, rollout
+from gym_cnc.trajectories import Reference
+
+
+@dataclasses.dataclass
+class Args:
+    """Command-line arguments."""
+
+    policy: str = "cognitive"
+    """Policy name (see ``baselines.policies.POLICIES``)."""
+    env: str = "gym_cnc/LemniscateObstacle-v0"
+    """Registered environment id."""
+    episodes: int = 1
+    """Number of episodes (reset seeds seed, seed + 1, ...)."""
+    seed: int = 0
+    """First reset seed; also the policy's seed where it takes one."""
+    json: str | None = None
+    """Write the mean metrics (and the per-episode ones) to this JSON file."""
+    trajectory: str | None = None
+    """Write the first episode's per-step trajectory to this CSV file."""
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse the command line into :class:`Args`."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    for field in dataclasses.fields(Args):
+        default = field.default
+        kind = int if isinstance(default, int) else str
+        parser.add_argument(f"--{field.name}", type=kind, default=default)
+    return Args(**vars(parser.parse_args(argv)))
+
+
+def write_trajectory(path: str | Path, episode: Episode, replanned: Reference | None) -> None:
+    """The per-step CSV: time, pose, reference, re-planned reference, torques, wheel speeds."""
+    header = ["time", "x", "y", "theta", "x_ref", "y_ref", "theta_ref"]
+    if replanned is not None:
+        header += ["x_replanned", "y_replanned", "theta_replanned"]
+    header += ["tau_left", "tau_right", "v", "omega", "wheel_left", "wheel_right"]
+    n = len(episode.time)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for k in range(n):
+            row: list[float] = [
+                float(episode.time[k]),
+                *episode.pose[k],
+                *episode.reference_pose[k],
+            ]
+            if replanned is not None:
+                j = min(k, replanned.num_samples - 1)
+                row += [float(replanned.x[j]), float(replanned.y[j]), float(replanned.theta[j])]
+            tau = episode.torque[k] if k < len(episode.torque) else (math.nan, math.nan)
+            row += [*tau, *episode.velocity[k], *episode.wheel_speed[k]]
+            writer.writerow(row)
+
+
+def _table(mean: dict[str, float], args: Args) -> str:
+    lines = [
+        f"policy {args.policy} on {args.env}, {args.episodes} episode(s), seed {args.seed}",
+        f"{'metric':<24}{'mean':>14}",
+    ]
+    lines += [f"{key:<24}{value:>14.6g}" for key, value in mean.items()]
+    return "\n".join(lines)
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Run the evaluation; returns ``{"mean": ..., "episodes": [...]}``."""
+    if args.policy not in POLICIES:
+        raise ValueError(
+            f"unknown policy {args.policy!r}; valid names: {', '.join(sorted(POLICIES))}"
+        )
+    if args.episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {args.episodes}")
+    env = gym.make(args.env)
+    options: dict[str, Any] = {"seed": args.seed} if args.policy.startswith("cognitive") else {}
+    policy = make_policy(args.policy, env, **options)
+    per_episode: list[dict[str, float]] = []
+    for i in range(args.episodes):
+        episode = rollout(env, policy, seed=args.seed + i)
+        replanned = getattr(policy, "reference", None)
+        if replanned is env.unwrapped.task.reference:  # type: ignore[attr-defined]
+            replanned = None
+        per_episode.append(metrics(episode, replanned))
+        if i == 0 and args.trajectory:
+            write_trajectory(args.trajectory, episode, replanned)
+    env.close()
+    keys = per_episode[0].keys()
+    mean = {k: float(np.mean([m[k] for m in per_episode if k in m])) for k in keys}
+    print(_table(mean, args))
+    result = {"args": dataclasses.asdict(args), "mean": mean, "episodes": per_episode}
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2, allow_nan=True))
+    return result
+
+
+if __name__ == "__main__":
+    main(parse_args())
