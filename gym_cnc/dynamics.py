@@ -194,9 +194,7 @@ class Quadrature:
         return cls(dt=float(dt), offsets=tuple(offsets), weights=tuple(weights))
 
 
-def accelerations(
-    tau_left: Any, tau_right: Any, params: RobotParams
-) -> tuple[Any, Any]:
+def accelerations(tau_left: Any, tau_right: Any, params: RobotParams) -> tuple[Any, Any]:
     """Linear and angular acceleration from the wheel torques (reduced eq. 3).
 
     Args:
@@ -212,9 +210,7 @@ def accelerations(
     )
 
 
-def inverse_dynamics(
-    accel_linear: Any, accel_angular: Any, params: RobotParams
-) -> tuple[Any, Any]:
+def inverse_dynamics(accel_linear: Any, accel_angular: Any, params: RobotParams) -> tuple[Any, Any]:
     """Wheel torques that produce the given accelerations (NOTES.md §1).
 
     tau_L,R = (M r / 2) a_v ∓ (I r / L) a_omega, the inverse of :func:`accelerations`.

@@ -16,24 +16,38 @@ from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
 from gym_cnc.scenario import Scenario, Task, build_scenario, load_scenario_file
 
-DEFAULT_SENSOR_ANGLES: tuple[float, ...] = (-math.pi / 2, -math.pi / 4, 0.0, math.pi / 4, math.pi / 2)
+DEFAULT_SENSOR_ANGLES: tuple[float, ...] = (
+    -math.pi / 2,
+    -math.pi / 4,
+    0.0,
+    math.pi / 4,
+    math.pi / 2,
+)
 DEFAULT_PREVIEW_STEPS: tuple[int, ...] = (1, 2, 4)
 _UNSET: Any = object()  # "not given": the scenario file's value, else "velocity"
 
 
 def observation_names(preview_steps: Sequence[int], n_rays: int) -> list[str]:
     """Names of the observation entries, in order (see :class:`TrackingEnv`)."""
-    names = ["e_x", "e_y", "sin_e_theta", "cos_e_theta", "v_ref", "omega_ref", "v", "omega",
-             "action_left", "action_right"]
+    names = [
+        "e_x",
+        "e_y",
+        "sin_e_theta",
+        "cos_e_theta",
+        "v_ref",
+        "omega_ref",
+        "v",
+        "omega",
+        "action_left",
+        "action_right",
+    ]
     for k in preview_steps:
         names += [f"preview{k}_x", f"preview{k}_y"]
     names += [f"range{i}" for i in range(n_rays)]
     return names
 
 
-def observation_space(
-    preview_steps: Sequence[int], n_rays: int, bound: float = 1e4
-) -> spaces.Box:
+def observation_space(preview_steps: Sequence[int], n_rays: int, bound: float = 1e4) -> spaces.Box:
     """The Box of :func:`observation_names`.
 
     Ranges lie in [0, 1], sines, cosines and actions in [-1, 1]; every other entry in
@@ -167,7 +181,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     # Ts = 0.5 s: 2 frames per second plays an episode in real time.
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}
+    # gymnasium.Env declares metadata an instance attribute, so no ClassVar here.
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 2}  # noqa: RUF012
 
     def __init__(
         self,
@@ -190,8 +205,12 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> None:
         options: dict[str, Any] = load_scenario_file(scenario) if scenario is not None else {}
         given = {
-            "trajectory": trajectory, "obstacles": obstacles, "initial_pose": initial_pose,
-            "robot": robot, "nominal_robot": nominal_robot, "control_dt": control_dt,
+            "trajectory": trajectory,
+            "obstacles": obstacles,
+            "initial_pose": initial_pose,
+            "robot": robot,
+            "nominal_robot": nominal_robot,
+            "control_dt": control_dt,
         }
         options.update({k: v for k, v in given.items() if v is not None})
         if disturbance is not _UNSET:
@@ -238,7 +257,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         """The scenario of the next episode. Fixed here; drawn from ``rng`` in subclasses."""
         return self.scenario
 
-    def observation_bound(self, duration: float | None = None, extent: float | None = None) -> float:
+    def observation_bound(
+        self, duration: float | None = None, extent: float | None = None
+    ) -> float:
         """A finite bound on the unnormalised observation entries.
 
         The largest of: the arena's diagonal plus the distance the robot can cover in one
@@ -259,8 +280,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         top_speed = 2.0 * robot.torque_limit * robot.linear_gain * duration
         top_turn = 2.0 * robot.torque_limit * robot.angular_gain * duration
         reference_peak = 10.0 * float(max(np.abs(ref.v).max(), np.abs(ref.omega).max(), 1.0))
-        bound = max(extent + top_speed * self.scenario.control_dt, top_speed, top_turn,
-                    reference_peak)
+        bound = max(
+            extent + top_speed * self.scenario.control_dt, top_speed, top_turn, reference_peak
+        )
         return float(np.ceil(bound))
 
     def _set_scenario(self, scenario: Scenario) -> None:
@@ -307,7 +329,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self._torque = (a_left * self._limit, a_right * self._limit)
         t0 = self._k * self.scenario.control_dt
         self._state = dynamics.step(
-            self._state, self._torque, t0, self._robot, self.scenario.disturbance,
+            self._state,
+            self._torque,
+            t0,
+            self._robot,
+            self.scenario.disturbance,
             self._quadrature,
         )
         self._k += 1
@@ -319,7 +345,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         xr, yr, thr = self._ref_rows[self._k][:3]
         distance = math.hypot(xr - x, yr - y)
         terms = reward_terms(
-            distance, wrap_angle(thr - theta), self._action, previous, collided,
+            distance,
+            wrap_angle(thr - theta),
+            self._action,
+            previous,
+            collided,
             self.reward_weights,
         )
         x0, x1, y0, y1 = self.task.arena
@@ -384,8 +414,18 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         c, s = math.cos(theta), math.sin(theta)
         dx, dy = xr - x, yr - y
         e_theta = thr - theta
-        obs = [c * dx + s * dy, -s * dx + c * dy, math.sin(e_theta), math.cos(e_theta),
-               vr, wr, v, omega, self._action[0], self._action[1]]
+        obs = [
+            c * dx + s * dy,
+            -s * dx + c * dy,
+            math.sin(e_theta),
+            math.cos(e_theta),
+            vr,
+            wr,
+            v,
+            omega,
+            self._action[0],
+            self._action[1],
+        ]
         last = self._last
         for k in self.preview_steps:
             px, py = rows[min(self._k + k, last)][:2]
@@ -393,8 +433,12 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             obs += (c * dx + s * dy, -s * dx + c * dy)
         if len(self.task.obstacles):
             scale = 1.0 / self.sensor_range
-            obs += [r * scale for r in self.task.obstacles.ranges(
-                x, y, theta, self.sensor_angles, self.sensor_range)]
+            obs += [
+                r * scale
+                for r in self.task.obstacles.ranges(
+                    x, y, theta, self.sensor_angles, self.sensor_range
+                )
+            ]
         else:
             obs += [1.0] * len(self.sensor_angles)
         return np.array(obs, dtype=np.float32)

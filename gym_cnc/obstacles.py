@@ -139,9 +139,9 @@ class ObstacleMap:
             inside |= signed_distance_batch(p, poly) < margin
         return inside
 
-    def padded(self, max_polygons: int | None = None, max_vertices: int | None = None) -> tuple[
-        FloatArray, NDArray[np.bool_]
-    ]:
+    def padded(
+        self, max_polygons: int | None = None, max_vertices: int | None = None
+    ) -> tuple[FloatArray, NDArray[np.bool_]]:
         """The polygons as (P, V, 2) vertices padded by repeating vertex 0, and a (P, V) mask.
 
         Args:

@@ -33,13 +33,16 @@ from gym_cnc.trajectories import Reference
 def random_reference(rng: np.random.Generator, dt: float) -> Reference:
     """A reference of a random shape and size (see the module docstring)."""
     kind = ("lemniscate", "square", "circle", "figure_eight")[int(rng.integers(4))]
+
     def periods(low: float, high: float) -> float:  # a whole number of control periods
         return round(float(rng.uniform(low, high)) / dt) * dt
 
     if kind == "lemniscate":
         scale = float(rng.uniform(0.6, 1.2))
         return trajectories.lemniscate(
-            dt=dt, duration=periods(40.0, 60.0), center=(0.75 * scale, 0.0),
+            dt=dt,
+            duration=periods(40.0, 60.0),
+            center=(0.75 * scale, 0.0),
             amplitude=(0.75 * scale, scale),
         )
     if kind == "square":
@@ -49,7 +52,9 @@ def random_reference(rng: np.random.Generator, dt: float) -> Reference:
     if kind == "circle":
         radius = float(rng.uniform(0.3, 0.8))
         return trajectories.circle(
-            dt=dt, radius=radius, period=periods(2 * math.pi * radius / 0.2, 2 * math.pi * radius / 0.08),
+            dt=dt,
+            radius=radius,
+            period=periods(2 * math.pi * radius / 0.2, 2 * math.pi * radius / 0.08),
             center=(0.0, radius),
         )
     size = float(rng.uniform(0.6, 1.2))
@@ -57,8 +62,11 @@ def random_reference(rng: np.random.Generator, dt: float) -> Reference:
 
 
 def random_obstacles(
-    rng: np.random.Generator, reference: Reference, start: Sequence[float],
-    keep_out: float, max_obstacles: int,
+    rng: np.random.Generator,
+    reference: Reference,
+    start: Sequence[float],
+    keep_out: float,
+    max_obstacles: int,
 ) -> ObstacleMap:
     """0..max_obstacles rectangles on the path, none within ``keep_out`` of ``start``."""
     polygons = []
@@ -103,7 +111,9 @@ class RandomTrackingEnv(TrackingEnv):
         self.pose_offset = offset
         super().__init__(**kwargs)
 
-    def observation_bound(self, duration: float | None = None, extent: float | None = None) -> float:
+    def observation_bound(
+        self, duration: float | None = None, extent: float | None = None
+    ) -> float:
         # Every drawn reference lasts at most 60 s and fits in a 3 m square.
         return super().observation_bound(
             duration=60.0 if duration is None else duration,
@@ -120,7 +130,11 @@ class RandomTrackingEnv(TrackingEnv):
             rng, reference, start, base.robot.footprint_radius + 0.1, self.max_obstacles
         )
         return build_scenario(
-            trajectory=reference, obstacles=obstacles, initial_pose=start,
-            disturbance=base.disturbance, robot=base.robot, nominal_robot=base.nominal_robot,
+            trajectory=reference,
+            obstacles=obstacles,
+            initial_pose=start,
+            disturbance=base.disturbance,
+            robot=base.robot,
+            nominal_robot=base.nominal_robot,
             control_dt=base.control_dt,
         )

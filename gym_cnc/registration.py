@@ -44,8 +44,12 @@ _PAPER: dict[str, dict[str, Any]] = {
 _STEPS = {"Lemniscate": 100, "Square": 64}
 
 ENV_IDS: tuple[str, ...] = (
-    "gym_cnc/Lemniscate-v0", "gym_cnc/LemniscateObstacle-v0", "gym_cnc/Square-v0",
-    "gym_cnc/SquareObstacle-v0", "gym_cnc/Tracking-v0", "gym_cnc/RandomTracking-v0",
+    "gym_cnc/Lemniscate-v0",
+    "gym_cnc/LemniscateObstacle-v0",
+    "gym_cnc/Square-v0",
+    "gym_cnc/SquareObstacle-v0",
+    "gym_cnc/Tracking-v0",
+    "gym_cnc/RandomTracking-v0",
 )
 PAPER_ENV_IDS: tuple[str, ...] = ENV_IDS[:4]
 
@@ -56,12 +60,17 @@ _VECTOR_ENTRY = "gym_cnc.vector:TrackingVectorEnv"
 def register_envs() -> None:
     """Register every id with Gymnasium (idempotent)."""
     for name, kwargs in _PAPER.items():
-        for suffix, obstacles in (("", None), ("Obstacle", [PAPER_OBSTACLES[kwargs["trajectory"]]])):
+        for suffix, obstacles in (
+            ("", None),
+            ("Obstacle", [PAPER_OBSTACLES[kwargs["trajectory"]]]),
+        ):
             env_id = f"gym_cnc/{name}{suffix}-v0"
             if env_id in gym.registry:
                 continue
             gym.register(
-                id=env_id, entry_point=_ENTRY, vector_entry_point=_VECTOR_ENTRY,
+                id=env_id,
+                entry_point=_ENTRY,
+                vector_entry_point=_VECTOR_ENTRY,
                 max_episode_steps=_STEPS[name],
                 kwargs={**kwargs, "obstacles": obstacles},
             )
@@ -69,6 +78,7 @@ def register_envs() -> None:
         gym.register(id="gym_cnc/Tracking-v0", entry_point=_ENTRY, vector_entry_point=_VECTOR_ENTRY)
     if "gym_cnc/RandomTracking-v0" not in gym.registry:
         gym.register(
-            id="gym_cnc/RandomTracking-v0", entry_point="gym_cnc.random_env:RandomTrackingEnv",
+            id="gym_cnc/RandomTracking-v0",
+            entry_point="gym_cnc.random_env:RandomTrackingEnv",
             vector_entry_point="gym_cnc.vector:RandomTrackingVectorEnv",
         )

@@ -35,7 +35,12 @@ from gym_cnc.obstacles import ObstacleMap
 from gym_cnc.trajectories import Reference, make_reference
 
 SCENARIO_KEYS: tuple[str, ...] = (
-    "trajectory", "obstacles", "initial_pose", "disturbance", "robot", "nominal_robot",
+    "trajectory",
+    "obstacles",
+    "initial_pose",
+    "disturbance",
+    "robot",
+    "nominal_robot",
     "control_dt",
 )
 
@@ -86,8 +91,11 @@ class Scenario:
         x0, x1, y0, y1 = min(x0, px), max(x1, px), min(y0, py), max(y1, py)
         m = arena_margin
         return Task(
-            reference=self.reference, obstacles=self.obstacles, robot=self.nominal_robot,
-            initial_pose=self.initial_pose, control_dt=self.control_dt,
+            reference=self.reference,
+            obstacles=self.obstacles,
+            robot=self.nominal_robot,
+            initial_pose=self.initial_pose,
+            control_dt=self.control_dt,
             arena=(float(x0 - m), float(x1 + m), float(y0 - m), float(y1 + m)),
         )
 
@@ -224,9 +232,13 @@ def build_scenario(
             "start it outside every obstacle"
         )
     return Scenario(
-        reference=reference, obstacles=obstacle_map, initial_pose=pose,
-        disturbance=parse_disturbance(disturbance), robot=true_robot,
-        nominal_robot=told_robot, control_dt=float(control_dt),
+        reference=reference,
+        obstacles=obstacle_map,
+        initial_pose=pose,
+        disturbance=parse_disturbance(disturbance),
+        robot=true_robot,
+        nominal_robot=told_robot,
+        control_dt=float(control_dt),
     )
 
 
@@ -249,8 +261,9 @@ def load_scenario_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     except yaml.MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
-        raise ValueError(f"cannot parse scenario file {os.fspath(path)!r} at {where}: "
-                         f"{error.problem or error}") from error
+        raise ValueError(
+            f"cannot parse scenario file {os.fspath(path)!r} at {where}: {error.problem or error}"
+        ) from error
     except yaml.YAMLError as error:
         raise ValueError(f"cannot parse scenario file {os.fspath(path)!r}: {error}") from error
     if data is None:

@@ -148,8 +148,10 @@ class Reference:
 
 
 def _sample(
-    name: str, position: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
-    duration: float, dt: float,
+    name: str,
+    position: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
+    duration: float,
+    dt: float,
 ) -> Reference:
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"{name}: duration must be a finite number > 0 [s], got {duration!r}")
@@ -167,7 +169,9 @@ def _sample(
 
 
 def lemniscate(
-    dt: float = 0.5, duration: float = 50.0, center: Sequence[float] = (0.75, 0.0),
+    dt: float = 0.5,
+    duration: float = 50.0,
+    center: Sequence[float] = (0.75, 0.0),
     amplitude: Sequence[float] = (0.75, 1.0),
 ) -> Reference:
     """The paper's lemniscate, eq. 39: x_r = 0.75 + 0.75 sin(2πt/50), y_r = sin(4πt/50).
@@ -190,7 +194,8 @@ def lemniscate(
             cx + ax * np.sin(2.0 * math.pi / duration * t),
             cy + ay * np.sin(2.0 * (2.0 * math.pi / duration) * t),
         ),
-        duration, dt,
+        duration,
+        dt,
     )
 
 
@@ -225,8 +230,11 @@ def square(
 
 
 def circle(
-    dt: float = 0.5, radius: float = 0.5, period: float = 40.0,
-    center: Sequence[float] = (0.0, 0.5), laps: float = 1.0,
+    dt: float = 0.5,
+    radius: float = 0.5,
+    period: float = 40.0,
+    center: Sequence[float] = (0.0, 0.5),
+    laps: float = 1.0,
 ) -> Reference:
     """A counter-clockwise circle starting at its lowest point, heading +x.
 
@@ -246,12 +254,15 @@ def circle(
     return _sample(
         "circle",
         lambda t: (cx + radius * np.sin(w * t), cy - radius * np.cos(w * t)),
-        laps * period, dt,
+        laps * period,
+        dt,
     )
 
 
 def figure_eight(
-    dt: float = 0.5, size: float = 1.0, period: float = 60.0,
+    dt: float = 0.5,
+    size: float = 1.0,
+    period: float = 60.0,
     center: Sequence[float] = (0.0, 0.0),
 ) -> Reference:
     """Bernoulli's lemniscate, x = a cos s / (1 + sin² s), y = a sin s cos s / (1 + sin² s).
@@ -329,9 +340,7 @@ def make_reference(spec: str | Mapping[str, Any] | Reference, dt: float) -> Refe
     """
     if isinstance(spec, Reference):
         if abs(spec.dt - dt) > 1e-12:
-            raise ValueError(
-                f"trajectory is sampled every {spec.dt} s but control_dt is {dt} s"
-            )
+            raise ValueError(f"trajectory is sampled every {spec.dt} s but control_dt is {dt} s")
         return spec
     if isinstance(spec, str):
         spec = {"type": spec}

@@ -451,8 +451,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     def _integrate(self, state: State, torque: FloatArray, k: IntArray) -> State:
         """Eqs. 2–3 over one control period for every row (``gym_cnc.dynamics.step``)."""
         return dynamics.step(
-            state, (torque[:, 0], torque[:, 1]), k * self._control_dt, self._robot,
-            self._disturbance, self._quadrature, xp=np,
+            state,
+            (torque[:, 0], torque[:, 1]),
+            k * self._control_dt,
+            self._robot,
+            self._disturbance,
+            self._quadrature,
+            xp=np,
         )
 
     def _reset_rows(self, rows: IntArray) -> None:

@@ -177,7 +177,8 @@ def test_collision_terminates_and_is_penalised() -> None:
     # Drive straight into a wall placed ahead of the start.
     env = TrackingEnv(
         trajectory={"type": "waypoints", "points": [[0, 0, 0], [10, 1, 0]]},
-        obstacles=[[[0.4, -0.5], [0.6, -0.5], [0.6, 0.5], [0.4, 0.5]]], disturbance=None,
+        obstacles=[[[0.4, -0.5], [0.6, -0.5], [0.6, 0.5], [0.4, 0.5]]],
+        disturbance=None,
     )
     env.reset(seed=0)
     for _ in range(40):
@@ -191,7 +192,8 @@ def test_collision_terminates_and_is_penalised() -> None:
 def test_collision_without_termination() -> None:
     env = TrackingEnv(
         trajectory={"type": "waypoints", "points": [[0, 0, 0], [10, 1, 0]]},
-        obstacles=[[[0.4, -0.5], [0.6, -0.5], [0.6, 0.5], [0.4, 0.5]]], disturbance=None,
+        obstacles=[[[0.4, -0.5], [0.6, -0.5], [0.6, 0.5], [0.4, 0.5]]],
+        disturbance=None,
         terminate_on_collision=False,
     )
     env.reset(seed=0)
@@ -216,7 +218,8 @@ def test_leaving_the_arena_terminates() -> None:
 def test_range_sensor_sees_obstacle_ahead() -> None:
     env = TrackingEnv(
         trajectory={"type": "waypoints", "points": [[0, 0, 0], [10, 1, 0]]},
-        obstacles=[[[0.5, -0.1], [0.7, -0.1], [0.7, 0.1], [0.5, 0.1]]], disturbance=None,
+        obstacles=[[[0.5, -0.1], [0.7, -0.1], [0.7, 0.1], [0.5, 0.1]]],
+        disturbance=None,
     )
     obs, _ = env.reset(seed=0)
     names = gym_cnc.env.observation_names(env.preview_steps, len(env.sensor_angles))
@@ -270,8 +273,13 @@ def test_wrong_action_shape_raises() -> None:
         ({"control_dt": -0.5}, "control_dt"),
         ({"obstacles": [[]]}, r"obstacles\[0\]"),
         ({"obstacles": [[[0, 0], [1, 1], [1, 0], [0, 1]]]}, "convex"),
-        ({"initial_pose": (1.28, 1.0, 0.0), "obstacles": [gym_cnc.PAPER_OBSTACLES["lemniscate"]]},
-         "initial_pose"),
+        (
+            {
+                "initial_pose": (1.28, 1.0, 0.0),
+                "obstacles": [gym_cnc.PAPER_OBSTACLES["lemniscate"]],
+            },
+            "initial_pose",
+        ),
         ({"trajectory": "spiral"}, "trajectory type must be one of"),
         ({"disturbance": "wind"}, "disturbance must be one of"),
         ({"render_mode": "ascii"}, "render_mode"),

@@ -71,7 +71,10 @@ class GainDesign:
             raise ValueError(f"GainDesign.form must be 'derived' or 'printed', got {self.form!r}")
 
     def poles(self) -> tuple[complex, complex, complex]:
-        """z_1, z_2, z_3 of eq. 19: z_1 = -exp(-2 xi wn Ts), z_2,3 = -exp(-xi wn Ts ± j wn √(1-xi²) Ts)."""
+        """z_1, z_2, z_3 of eq. 19.
+
+        z_1 = -exp(-2 xi wn Ts), z_2,3 = -exp(-xi wn Ts ± j wn √(1 - xi²) Ts).
+        """
         a = self.damping * self.natural_frequency * self.dt
         b = self.natural_frequency * math.sqrt(1.0 - self.damping**2) * self.dt
         z1 = complex(-math.exp(-2.0 * a), 0.0)
@@ -141,7 +144,9 @@ def error_rate(
 
 
 def backstepping_command(
-    error: tuple[float, float, float], v_ref: float, omega_ref: float,
+    error: tuple[float, float, float],
+    v_ref: float,
+    omega_ref: float,
     gains: tuple[float, float, float],
 ) -> tuple[float, float]:
     """Eq. 12: the velocity command (v_c, omega_c) [m/s, rad/s]."""
@@ -154,7 +159,9 @@ def backstepping_command(
 
 
 def command_rate(
-    error: tuple[float, float, float], error_dot: tuple[float, float, float], v_ref: float,
+    error: tuple[float, float, float],
+    error_dot: tuple[float, float, float],
+    v_ref: float,
     gains: tuple[float, float, float],
 ) -> tuple[float, float]:
     """Eq. 13: d/dt (v_c, omega_c) with v_r, omega_r and the gains frozen [m/s², rad/s²]."""
@@ -168,9 +175,13 @@ def command_rate(
 
 
 def acceleration_command(
-    error: tuple[float, float, float], velocity: tuple[float, float],
-    reference_velocity: tuple[float, float], reference_acceleration: tuple[float, float],
-    gains: tuple[float, float, float], dt: float, law: Law = "corrected",
+    error: tuple[float, float, float],
+    velocity: tuple[float, float],
+    reference_velocity: tuple[float, float],
+    reference_acceleration: tuple[float, float],
+    gains: tuple[float, float, float],
+    dt: float,
+    law: Law = "corrected",
 ) -> tuple[float, float, float, float]:
     """The acceleration command of the chosen law.
 
@@ -199,9 +210,7 @@ def acceleration_command(
     return a_v, a_w, v_c, w_c
 
 
-def torque_command(
-    accel: tuple[float, float], robot: RobotParams
-) -> tuple[float, float]:
+def torque_command(accel: tuple[float, float], robot: RobotParams) -> tuple[float, float]:
     """Wheel torques (tau_L, tau_R) [N·m] for an acceleration command, clipped to the limit."""
     tau_l, tau_r = inverse_dynamics(accel[0], accel[1], robot)
     lim = robot.torque_limit
@@ -209,8 +218,13 @@ def torque_command(
 
 
 def gain_gradient(
-    error: tuple[float, float, float], error_dot: tuple[float, float, float], v_ref: float,
-    prediction_error: np.ndarray, torque_jacobian: np.ndarray, robot: RobotParams, dt: float,
+    error: tuple[float, float, float],
+    error_dot: tuple[float, float, float],
+    v_ref: float,
+    prediction_error: np.ndarray,
+    torque_jacobian: np.ndarray,
+    robot: RobotParams,
+    dt: float,
 ) -> np.ndarray:
     """Eq. 22's ∂J/∂(k_x, k_y, k_theta), J = ½ |q_r(k+1) - q_m(k+1)|², for the corrected law.
 
@@ -231,11 +245,16 @@ def gain_gradient(
     """
     e_x, e_y, e_th = error
     ex_dot, ey_dot, eth_dot = error_dot
-    d_accel = np.array([  # ∂(a_v, a_omega)/∂(k_x, k_y, k_theta)
-        [e_x / dt + ex_dot, 0.0, 0.0],
-        [0.0, v_ref * (e_y / dt + ey_dot),
-         v_ref * (math.sin(e_th) / dt + math.cos(e_th) * eth_dot)],
-    ])
+    d_accel = np.array(
+        [  # ∂(a_v, a_omega)/∂(k_x, k_y, k_theta)
+            [e_x / dt + ex_dot, 0.0, 0.0],
+            [
+                0.0,
+                v_ref * (e_y / dt + ey_dot),
+                v_ref * (math.sin(e_th) / dt + math.cos(e_th) * eth_dot),
+            ],
+        ]
+    )
     tl_v, tr_v = inverse_dynamics(1.0, 0.0, robot)
     tl_w, tr_w = inverse_dynamics(0.0, 1.0, robot)
     d_tau = np.array([[tl_v, tl_w], [tr_v, tr_w]])
