@@ -103,9 +103,7 @@ def as_convex_polygon(vertices: ArrayLike, name: str = "vertices") -> FloatArray
     return poly
 
 
-def rectangle(
-    center: Sequence[float], size: Sequence[float], angle: float = 0.0
-) -> FloatArray:
+def rectangle(center: Sequence[float], size: Sequence[float], angle: float = 0.0) -> FloatArray:
     """Vertices of a rectangle, counter-clockwise.
 
     Args:
@@ -226,19 +224,38 @@ def padded_signed_distance(
     Returns:
         (B, P) distances; ``inf`` for absent polygons.
     """
-    ab = np.roll(polys, -1, axis=-2) - polys  # (B, P, V, 2); padded edges have zero length
-    ap = points[:, None, None, :] - polys
-    len2 = np.sum(ab * ab, axis=-1)
-    safe = np.where(len2 > 0.0, len2, 1.0)
-    t = np.clip(np.sum(ap * ab, axis=-1) / safe, 0.0, 1.0)
-    closest = ap - t[..., None] * ab
-    dist = np.min(np.hypot(closest[..., 0], closest[..., 1]), axis=-1)  # (B, P)
-    edge = len2 > 0.0
-    normal_x = np.where(edge, ab[..., 1], 0.0)
-    normal_y = np.where(edge, -ab[..., 0], 0.0)
-    side = normal_x * ap[..., 0] + normal_y * ap[..., 1]  # > 0 outside that edge
-    inside = np.all(side <= 0.0, axis=-1)
-    present = np.any(mask, axis=-1)
+    n_poly, n_vert = polys.shape[1], polys.shape[2]
+    if n_poly == 0:
+        return np.zeros((points.shape[0], 0))
+    # Loop over the (small) vertex axis on (B, P) slices; padded edges have zero length.
+    px = points[:, 0, None]
+    py = points[:, 1, None]
+    best = np.full(np.broadcast_shapes(px.shape, polys.shape[:2]), np.inf)
+    inside = np.ones(best.shape, dtype=bool)
+    for k in range(n_vert):
+        ax, ay = polys[:, :, k, 0], polys[:, :, k, 1]
+        nxt = polys[:, :, (k + 1) % n_vert]
+        abx = nxt[..., 0] - ax
+        aby = nxt[..., 1] - ay
+        apx = px - ax
+        apy = py - ay
+        len2 = abx * abx + aby * aby
+        safe = np.where(len2 > 0.0, len2, 1.0)
+        t = (apx * abx + apy * aby) / safe
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
+        cx = apx - t * abx
+        cy = apy - t * aby
+        cx *= cx
+        cy *= cy
+        cx += cy
+        np.minimum(best, cx, out=best)
+        side = aby * apx - abx * apy  # > 0 outside that edge; 0 for padded edges
+        inside &= side <= 0.0
+    dist = np.sqrt(best)
+    present = np.zeros(mask.shape[:-1], dtype=bool)  # np.any over a short axis is slow
+    for k in range(mask.shape[-1]):
+        present |= mask[..., k]
     return np.where(present, np.where(inside, -dist, dist), np.inf)
 
 
@@ -261,22 +278,45 @@ def padded_ray_distance(
     Returns:
         (B, R) distance to the first hit, ``max_range`` where nothing is hit within range.
     """
-    if polys.shape[1] == 0:
+    n_poly, n_vert = polys.shape[1], polys.shape[2]
+    if n_poly == 0:
         return np.full(directions.shape[:2], float(max_range))
-    ab = np.roll(polys, -1, axis=-2) - polys
-    nx, ny = ab[..., 1], -ab[..., 0]  # outward (unnormalised) normals, (B, P, V)
-    edge = (nx != 0.0) | (ny != 0.0)
-    num = (nx * (polys[..., 0] - origins[:, None, None, 0])
-           + ny * (polys[..., 1] - origins[:, None, None, 1]))[:, None]  # (B, 1, P, V)
-    den = (directions[:, :, None, None, 0] * nx[:, None]
-           + directions[:, :, None, None, 1] * ny[:, None])  # (B, R, P, V)
-    edge = edge[:, None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = num / den
-    t_enter = np.max(np.where(edge & (den < 0.0), t, 0.0), axis=-1)
-    t_exit = np.min(np.where(edge & (den > 0.0), t, np.inf), axis=-1)
-    blocked = np.any(edge & (den == 0.0) & (num < 0.0), axis=-1)
-    present = np.any(mask, axis=-1)[:, None]  # (B, 1, P)
-    hit = (t_enter <= t_exit) & ~blocked & present
+    # Loop over the (small) vertex axis on (B, R, P) slices. Padded (zero-length) edges have
+    # zero normals, so den == num == 0 there and t is NaN, which fmax/fmin skip. Adding 0.0
+    # turns a -0.0 den into +0.0, so a parallel edge with the origin outside it (num < 0) gives
+    # t = -inf: an empty exit interval, i.e. blocked.
+    ox = origins[:, None, 0, None]  # (B, 1, 1)
+    oy = origins[:, None, 1, None]
+    dx = np.ascontiguousarray(directions[..., 0])[..., None]  # (B, R, 1)
+    dy = np.ascontiguousarray(directions[..., 1])[..., None]
+    shape = np.broadcast_shapes(dx.shape, (polys.shape[0], 1, n_poly))
+    t_enter = np.zeros(shape)
+    t_exit = np.full(shape, np.inf)
+    t = np.empty(shape)
+    den = np.empty(shape)
+    entering = np.empty(shape, dtype=bool)
+    skip = np.array([0.0, np.inf])
+    for k in range(n_vert):
+        ax, ay = polys[:, None, :, k, 0], polys[:, None, :, k, 1]  # (B, 1, P)
+        nxt = polys[:, None, :, (k + 1) % n_vert]
+        nx = nxt[..., 1] - ay  # outward (unnormalised) normal
+        ny = ax - nxt[..., 0]
+        num = nx * (ax - ox) + ny * (ay - oy)  # (B, 1, P)
+        np.multiply(dx, nx, out=den)
+        den += dy * ny
+        den += 0.0
+        np.less(den, 0.0, out=entering)
+        # Branch-free selects (np.where is slow on random masks): t * False is 0 or NaN and
+        # fmax skips NaN; adding inf to entering edges' (finite) t takes them out of fmin.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            np.divide(num, den, out=t)
+            np.fmax(t_enter, t * entering, out=t_enter)
+        t += skip.take(entering.view(np.uint8))
+        np.fmin(t_exit, t, out=t_exit)
+    present = np.zeros(mask.shape[:-1], dtype=bool)  # np.any over a short axis is slow
+    for k in range(mask.shape[-1]):
+        present |= mask[..., k]
+    present = present[:, None]  # (B, 1, P)
+    hit = (t_enter <= t_exit) & present
     dist = np.where(hit, t_enter, np.inf)
     return np.minimum(np.min(dist, axis=-1), max_range)
