@@ -24,6 +24,16 @@ DEFAULT_SENSOR_ANGLES: tuple[float, ...] = (
     math.pi / 2,
 )
 DEFAULT_PREVIEW_STEPS: tuple[int, ...] = (1, 2, 4)
+INFO_KEYS: tuple[str, ...] = (
+    "pose",
+    "reference_pose",
+    "time",
+    "torque",
+    "velocity",
+    "collided",
+    "clearance",
+    "tracking_error",
+)  # every reset's and step's info; steps add reward_<term>
 _UNSET: Any = object()  # "not given": the scenario file's value, else "velocity"
 
 

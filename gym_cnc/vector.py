@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from gym_cnc import dynamics
-from gym_cnc.env import TrackingEnv
+from gym_cnc.env import INFO_KEYS, TrackingEnv
 from gym_cnc.geometry import (
     FloatArray,
     padded_ray_distance,
@@ -43,17 +43,6 @@ from gym_cnc.scenario import Scenario, Task
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 State = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
-
-_INFO_KEYS: tuple[str, ...] = (
-    "pose",
-    "reference_pose",
-    "time",
-    "torque",
-    "velocity",
-    "collided",
-    "clearance",
-    "tracking_error",
-)
 
 
 _REF_COLUMNS = 6
@@ -577,7 +566,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             "clearance": clearance,
             "tracking_error": distance,
         }
-        for key in _INFO_KEYS:
+        for key in INFO_KEYS:
             info[f"_{key}"] = present.copy()
         return info
 
