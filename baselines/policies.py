@@ -1,8 +1,15 @@
 """``make_policy``: build any controller of the benchmark by name.
 
 The registry maps a name to a factory ``(env, **options) -> policy``; every policy has SB3's
-``predict(observation, state=None, episode_start=None, deterministic=False)``. RL baselines are
-added by registering their loaders in :data:`POLICIES`.
+``predict(observation, state=None, episode_start=None, deterministic=False)``:
+
+* ``cognitive``, ``cognitive-literal``, ``backstepping``: the scripted controllers
+  (``baselines.cognitive.policy``);
+* ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
+  (``baselines/models/<algo>/<EnvName>/``), or the one at ``path=`` (a ``train.py`` run
+  directory), or the shipped one trained on ``trained_on=`` another id;
+* ``ppo-random``, ``sac-random``, ``td3-random``: the shipped model trained on
+  ``gym_cnc/RandomTracking-v0``, for any env (generalisation).
 """
 
 from __future__ import annotations
@@ -13,6 +20,9 @@ from typing import Any
 import gymnasium as gym
 
 from baselines.cognitive.policy import BacksteppingPolicy, CognitivePolicy
+from baselines.rl.hyperparams import ALGOS
+
+RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
 PolicyFactory = Callable[..., Any]
 
@@ -32,10 +42,24 @@ def _backstepping(env: gym.Env[Any, Any], **options: Any) -> BacksteppingPolicy:
     return BacksteppingPolicy(env, **options)
 
 
+def _rl(algo: str, trained_on: str | None = None) -> PolicyFactory:
+    def factory(env: gym.Env[Any, Any], **options: Any) -> Any:
+        from baselines.rl.policy import load_policy
+
+        return load_policy(algo, env, **{"trained_on": trained_on, **options})
+
+    factory.__doc__ = f"The shipped {algo} model" + (
+        f" trained on {trained_on}." if trained_on else "."
+    )
+    return factory
+
+
 POLICIES: dict[str, PolicyFactory] = {
     "cognitive": _cognitive,
     "cognitive-literal": _cognitive_literal,
     "backstepping": _backstepping,
+    **{algo: _rl(algo) for algo in ALGOS},
+    **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }
 
 

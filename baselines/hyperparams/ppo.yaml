@@ -1,0 +1,28 @@
+# PPO hyperparameters (see baselines/rl/hyperparams.py for the keys).
+#
+# Why these values:
+# - log_std_init -2 (std 0.14): at full torque the robot gains 11 m/s in one 0.5 s step
+#   (README, "Robot"), while tracking needs |a| ~ 0.1; SB3's default std of 1 makes almost every
+#   exploratory episode leave the arena within a few steps.
+# - gamma 0.98: a horizon of ~50 steps (25 s), half a lemniscate lap; errors a few seconds ahead
+#   matter, the end of the lap does not.
+# - 4 copies x 512 steps per update (20 lemniscate episodes), minibatches of 256, 10 epochs:
+#   SB3's defaults otherwise. PPO runs at ~4 k steps/s here, so 1 M steps take ~5 min.
+# - net_arch 64-64: enough for a 21-input tracking law, and a small shipped file.
+default:
+  timesteps: 1000000
+  n_envs: 4
+  normalize: true
+  eval_freq: 20000
+  checkpoint_freq: 250000
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs:
+    net_arch: [64, 64]
+    log_std_init: -2.0

@@ -1,0 +1,28 @@
+# SAC hyperparameters (see baselines/rl/hyperparams.py for the keys).
+#
+# Why these values:
+# - One gradient step per environment step with 64-64 networks: SAC's cost here is the
+#   gradient steps (~180 steps/s on one core), so 60 k steps take ~6 min. A trial run of 20 k
+#   steps on Lemniscate-v0 already reached MSE 0.0033 m², 0.0023 m², 0.059 rad².
+# - learning_rate 1e-3 (SB3's default is 3e-4), batch 256: a small, smooth task in a short
+#   budget; a larger step is our choice, not a measured optimum.
+# - gamma 0.98: a ~50-step (25 s) horizon, as for PPO.
+# - learning_starts 2000: 20 random lemniscate episodes to fill the buffer first.
+# - SAC's tanh-squashed Gaussian starts near zero torque and tunes its own entropy, so the
+#   over-powered linear axis (see ppo.yaml) needs no special handling.
+default:
+  timesteps: 60000
+  n_envs: 1
+  normalize: true
+  eval_freq: 5000
+  checkpoint_freq: 20000
+  learning_rate: 1.0e-3
+  buffer_size: 200000
+  learning_starts: 2000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs:
+    net_arch: [64, 64]

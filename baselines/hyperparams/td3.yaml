@@ -1,0 +1,25 @@
+# TD3 hyperparameters (see baselines/rl/hyperparams.py for the keys).
+#
+# Why these values:
+# - The same budget, networks, learning rate and horizon as sac.yaml, so that the two
+#   off-policy methods differ only in the algorithm.
+# - action_noise_std 0.05 (normalised units, i.e. 0.0125 N·m): the robot gains 11 m/s per step
+#   at full torque, so exploration noise must be small (std 0.05 on each wheel still moves v by
+#   ~0.4 m/s, one sigma, in one step, against the lemniscate's 0.1-0.3 m/s).
+default:
+  timesteps: 60000
+  n_envs: 1
+  normalize: true
+  eval_freq: 5000
+  checkpoint_freq: 20000
+  action_noise_std: 0.05
+  learning_rate: 1.0e-3
+  buffer_size: 200000
+  learning_starts: 2000
+  batch_size: 256
+  gamma: 0.98
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs:
+    net_arch: [64, 64]

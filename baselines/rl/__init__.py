@@ -1,0 +1,1 @@
+"""Stable-Baselines3 baselines: hyperparameters, training (``train.py``) and trained policies."""

@@ -1,0 +1,378 @@
+"""Train a Stable-Baselines3 baseline (PPO, SAC or TD3) on a gym-cnc environment.
+
+``python train.py --algo sac --env gym_cnc/Lemniscate-v0 --seed 0`` (see :class:`Args`) does:
+
+1. read the hyperparameters (``baselines/hyperparams/<algo>.yaml``, or ``--hyperparams FILE``);
+2. build ``n_envs`` copies of the env (SB3 ``DummyVecEnv``, each in a ``Monitor``), seeded
+   ``seed, seed + 1, ...``, wrapped in ``VecNormalize`` for the observations when ``normalize``;
+3. train with a progress bar, logging SB3's statistics and, every ``eval_freq`` steps, the
+   tracking MSE (eq. 41) of the deterministic policy on a separate copy of the env to TensorBoard
+   (``<run>/tb``) and to ``<run>/evaluations.csv``; checkpoints every ``checkpoint_freq`` steps
+   into ``<run>/checkpoints`` (the model, its normalisation statistics and, for SAC/TD3, the
+   latest replay buffer, so that ``--resume`` continues where it stopped);
+4. write the run directory: ``model.zip``, ``obs_norm.npz``, ``metadata.json`` (arguments,
+   hyperparameters, seed, package versions, git commit, wall time, final metrics),
+   ``evaluations.csv`` and ``learning_curve.png``; with ``--ship``, copy them into
+   ``baselines/models/<algo>/<EnvName>/`` where ``baselines.make_policy`` finds them.
+
+Training is deterministic for a given seed on one machine: torch runs on one CPU thread
+(``torch.set_num_threads(1)``, which ``PERFORMANCE.md`` measured as never slower here) and every
+random draw comes from the seeded algorithm and environments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import platform
+import shutil
+import subprocess
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import gym_cnc
+from baselines.rl.hyperparams import ALGOS, algorithm_class, load_hyperparams, split
+from baselines.rl.policy import (
+    METADATA_FILE,
+    MODEL_FILE,
+    NORM_FILE,
+    env_name,
+    save_normalization,
+    shipped_model_dir,
+)
+from gym_cnc.evaluation import metrics, rollout
+from gym_cnc.registration import ENV_IDS
+
+EVAL_KEYS: tuple[str, ...] = ("mse_x", "mse_y", "mse_theta", "collided", "min_clearance")
+_RUN_DEFAULTS: dict[str, Any] = {
+    "timesteps": 100_000,
+    "n_envs": 1,
+    "normalize": True,
+    "eval_freq": 10_000,
+    "eval_episodes": 1,
+    "checkpoint_freq": 50_000,
+}
+
+
+@dataclasses.dataclass
+class Args:
+    """Command-line arguments of ``train.py``."""
+
+    algo: str = "ppo"
+    """Algorithm: ppo, sac or td3."""
+    env: str = "gym_cnc/Lemniscate-v0"
+    """Registered environment id."""
+    timesteps: int | None = None
+    """Total environment steps (summed over the copies); the hyperparameter file's if None."""
+    seed: int = 0
+    """Seed of the algorithm and of the environments (copy i gets seed + i)."""
+    n_envs: int | None = None
+    """Number of environment copies; the hyperparameter file's if None."""
+    hyperparams: str | None = None
+    """A YAML file of the same layout as baselines/hyperparams/<algo>.yaml."""
+    run_dir: str | None = None
+    """Output directory; runs/<algo>-<EnvName>-s<seed> if None."""
+    resume: str | None = None
+    """A checkpoint (.zip under <run>/checkpoints) to continue from, up to --timesteps."""
+    ship: bool = False
+    """Also copy the result into baselines/models/<algo>/<EnvName>/."""
+    overwrite: bool = False
+    """Allow writing into a run directory that already holds a model."""
+    progress: bool = True
+    """Show a progress bar."""
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse the command line into :class:`Args`."""
+    parser = argparse.ArgumentParser(
+        prog="train.py", description="Train an SB3 baseline on a gym-cnc environment."
+    )
+    parser.add_argument("--algo", choices=ALGOS, default="ppo", help="algorithm")
+    parser.add_argument("--env", default=Args.env, help="registered environment id")
+    parser.add_argument("--timesteps", type=int, default=None, help="total environment steps")
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--n-envs", type=int, default=None, help="environment copies")
+    parser.add_argument("--hyperparams", default=None, help="hyperparameter YAML file")
+    parser.add_argument("--run-dir", default=None, help="output directory")
+    parser.add_argument("--resume", default=None, help="checkpoint .zip to resume from")
+    parser.add_argument("--ship", action="store_true", help="copy into baselines/models/")
+    parser.add_argument("--overwrite", action="store_true", help="reuse a run directory")
+    parser.add_argument("--no-progress", dest="progress", action="store_false")
+    return Args(**vars(parser.parse_args(argv)))
+
+
+def _check_args(args: Args) -> None:
+    if args.algo not in ALGOS:
+        raise ValueError(f"unknown algorithm {args.algo!r}; valid: {', '.join(ALGOS)}")
+    if args.env not in gym.registry:
+        ours = ", ".join(ENV_IDS)
+        raise ValueError(f"unknown environment id {args.env!r}; gym-cnc's ids: {ours}")
+    for name in ("timesteps", "n_envs"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            raise ValueError(f"{name} must be >= 1, got {value}")
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, normalize: bool) -> Any:
+    """``n_envs`` Monitor-wrapped copies in a DummyVecEnv, optionally VecNormalize-d."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    if normalize:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=10.0)
+    return venv
+
+
+class _LivePolicy:
+    """The model being trained, with the current normalisation, behind ``predict``."""
+
+    def __init__(self, model: Any, venv: Any) -> None:
+        self.model = model
+        self.venv = venv
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[Any, Any]:
+        obs = np.asarray(observation, dtype=np.float32)
+        if hasattr(self.venv, "normalize_obs"):
+            obs = self.venv.normalize_obs(obs)
+        action, _ = self.model.predict(obs, deterministic=True)
+        return action, state
+
+
+def evaluate_model(
+    model: Any, venv: Any, env: gym.Env[Any, Any], episodes: int
+) -> dict[str, float]:
+    """Mean :func:`gym_cnc.evaluation.metrics` of the deterministic policy, reset seeds 0 …"""
+    policy = _LivePolicy(model, venv)
+    runs = [metrics(rollout(env, policy, seed=i)) for i in range(episodes)]
+    out = {k: float(np.mean([r[k] for r in runs])) for k in runs[0]}
+    out["return"] = float("nan")
+    return out
+
+
+def _save_norm(venv: Any, path: Path) -> None:
+    if hasattr(venv, "obs_rms"):
+        rms = venv.obs_rms
+        save_normalization(path, rms.mean, rms.var, venv.clip_obs, venv.epsilon)
+
+
+def _load_norm(venv: Any, path: Path) -> None:
+    if hasattr(venv, "obs_rms") and path.is_file():
+        with np.load(path) as data:
+            venv.obs_rms.mean = data["mean"].copy()
+            venv.obs_rms.var = data["var"].copy()
+
+
+def _make_callback(
+    run_dir: Path, venv: Any, eval_env: gym.Env[Any, Any], run: dict[str, Any], start: float
+) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    class TrainingCallback(BaseCallback):
+        """Evaluation (tracking MSE to TensorBoard and CSV) and checkpoints, by step count."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.next_eval = 0
+            self.next_checkpoint = run["checkpoint_freq"]
+            self.csv_path = run_dir / "evaluations.csv"
+
+        def _on_training_start(self) -> None:
+            self.next_eval = self.num_timesteps + run["eval_freq"]
+            self.next_checkpoint = self.num_timesteps + run["checkpoint_freq"]
+            if not self.csv_path.is_file():
+                with open(self.csv_path, "w", newline="") as f:
+                    csv.writer(f).writerow(["timesteps", "wall_s", "ep_return", *EVAL_KEYS])
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += run["eval_freq"]
+                self.evaluate()
+            if self.num_timesteps >= self.next_checkpoint:
+                self.next_checkpoint += run["checkpoint_freq"]
+                self.checkpoint()
+            return True
+
+        def evaluate(self) -> None:
+            scores = evaluate_model(self.model, venv, eval_env, run["eval_episodes"])
+            buffer = self.model.ep_info_buffer
+            ep_return = float(np.mean([e["r"] for e in buffer])) if buffer else float("nan")
+            for key in EVAL_KEYS:
+                self.logger.record(f"eval/{key}", scores[key])
+            with open(self.csv_path, "a", newline="") as f:
+                row = [self.num_timesteps, round(time.perf_counter() - start, 1), ep_return]
+                csv.writer(f).writerow(row + [scores[k] for k in EVAL_KEYS])
+
+        def checkpoint(self) -> None:
+            folder = run_dir / "checkpoints"
+            folder.mkdir(exist_ok=True)
+            stem = f"model_{self.num_timesteps}_steps"
+            self.model.save(folder / f"{stem}.zip")
+            _save_norm(venv, folder / f"{stem}_{NORM_FILE}")
+            if isinstance(self.model, OffPolicyAlgorithm):
+                self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+
+    return TrainingCallback()
+
+
+def _versions() -> dict[str, str]:
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "gym_cnc": gym_cnc.__version__,
+        "gymnasium": gym.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "numpy": np.__version__,
+    }
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip() or None
+
+
+def plot_learning_curve(csv_path: Path, out: Path, title: str) -> None:
+    """Tracking MSE per component and mean episode return against training steps (PNG)."""
+    import matplotlib.pyplot as plt
+
+    from gym_cnc.rendering import save_figure
+
+    with open(csv_path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return
+    steps = np.array([float(r["timesteps"]) for r in rows])
+    fig, (ax_mse, ax_ret) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
+    for key, label in (("mse_x", "x [m²]"), ("mse_y", "y [m²]"), ("mse_theta", "θ [rad²]")):
+        ax_mse.semilogy(steps, [max(float(r[key]), 1e-8) for r in rows], label=label)
+    ax_mse.set(xlabel="environment steps", ylabel="tracking MSE (eq. 41)", title=title)
+    ax_mse.legend(fontsize=8)
+    ax_ret.plot(steps, [float(r["ep_return"]) for r in rows])
+    ax_ret.set(xlabel="environment steps", ylabel="mean training episode return")
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Train, write the run directory, and return its metadata (see the module docstring)."""
+    import torch
+
+    _check_args(args)
+    torch.set_num_threads(1)
+    settings = load_hyperparams(args.algo, args.env, args.hyperparams)
+    run_settings, algo_kwargs = split(settings)
+    run = {**_RUN_DEFAULTS, **run_settings}
+    if args.timesteps is not None:
+        run["timesteps"] = args.timesteps
+    if args.n_envs is not None:
+        run["n_envs"] = args.n_envs
+    run_dir = Path(args.run_dir or f"runs/{args.algo}-{env_name(args.env)}-s{args.seed}")
+    if args.resume is None and (run_dir / MODEL_FILE).exists() and not args.overwrite:
+        raise ValueError(f"{run_dir} already holds a model; pass --overwrite or --run-dir")
+    if args.resume is None and run_dir.exists() and args.overwrite:
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    venv = make_vec_env(args.env, run["n_envs"], args.seed, run["normalize"])
+    eval_env = gym.make(args.env)
+    cls = algorithm_class(args.algo)
+    try:
+        import tensorboard  # noqa: F401
+
+        tb_dir: str | None = str(run_dir / "tb")
+    except ImportError:
+        warnings.warn("tensorboard is not installed: no TensorBoard log", stacklevel=2)
+        tb_dir = None
+    if args.resume is not None:
+        checkpoint = Path(args.resume)
+        if not checkpoint.is_file():
+            raise ValueError(f"checkpoint not found: {checkpoint}")
+        _load_norm(venv, checkpoint.with_name(f"{checkpoint.stem}_{NORM_FILE}"))
+        model = cls.load(checkpoint, env=venv, device="cpu", tensorboard_log=tb_dir)
+        buffer = checkpoint.parent / "replay_buffer.pkl"
+        if hasattr(model, "replay_buffer") and buffer.is_file():
+            model.load_replay_buffer(buffer)
+    else:
+        if args.algo == "td3" and "action_noise_std" in run:
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            n_act = int(np.prod(venv.action_space.shape))
+            algo_kwargs["action_noise"] = NormalActionNoise(
+                np.zeros(n_act), np.full(n_act, float(run["action_noise_std"]))
+            )
+        model = cls(
+            "MlpPolicy",
+            venv,
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
+            tensorboard_log=tb_dir,
+            **algo_kwargs,
+        )
+    start = time.perf_counter()
+    callback = _make_callback(run_dir, venv, eval_env, run, start)
+    remaining = run["timesteps"] - model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=callback,
+            progress_bar=args.progress,
+            reset_num_timesteps=args.resume is None,
+            tb_log_name="run",
+        )
+    wall = time.perf_counter() - start
+
+    model.save(run_dir / MODEL_FILE)
+    _save_norm(venv, run_dir / NORM_FILE)
+    final = evaluate_model(model, venv, eval_env, run["eval_episodes"])
+    final.pop("return")
+    metadata = {
+        "args": dataclasses.asdict(args),
+        "hyperparams": settings,
+        "run": run,
+        "seed": args.seed,
+        "timesteps": int(model.num_timesteps),
+        "versions": _versions(),
+        "git_commit": _git_commit(),
+        "wall_time_s": round(wall, 1),
+        "final_metrics": final,
+    }
+    (run_dir / METADATA_FILE).write_text(json.dumps(metadata, indent=2, allow_nan=True) + "\n")
+    csv_path = run_dir / "evaluations.csv"
+    if csv_path.is_file():
+        plot_learning_curve(csv_path, run_dir / "learning_curve.png", f"{args.algo} {args.env}")
+    if args.ship:
+        target = shipped_model_dir(args.algo, args.env)
+        target.mkdir(parents=True, exist_ok=True)
+        for name in (MODEL_FILE, NORM_FILE, METADATA_FILE, "evaluations.csv", "learning_curve.png"):
+            if (run_dir / name).is_file():
+                shutil.copy2(run_dir / name, target / name)
+    venv.close()
+    eval_env.close()
+    return metadata
