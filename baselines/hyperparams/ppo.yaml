@@ -26,3 +26,13 @@ default:
   policy_kwargs:
     net_arch: [64, 64]
     log_std_init: -2.0
+
+# The obstacle ids: train without ending the episode on contact (the collision term, -10 per
+# step in contact, still applies), so that a collision is a cost to reduce by steering around
+# rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
+# (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
+# Evaluation, during training and after, uses the registered env, which does terminate.
+gym_cnc/LemniscateObstacle-v0:
+  env_kwargs: {terminate_on_collision: false}
+gym_cnc/SquareObstacle-v0:
+  env_kwargs: {terminate_on_collision: false}

@@ -7,7 +7,9 @@ defaults key by key. Two kinds of key are allowed:
 * our own (:data:`RUN_KEYS`): ``timesteps``, ``n_envs``, ``normalize`` (observation
   normalisation), ``eval_freq`` and ``eval_episodes`` (evaluation during training, in environment
   steps summed over the ``n_envs`` copies), ``checkpoint_freq``, and ``action_noise_std`` (TD3's
-  Gaussian exploration noise, in normalised action units);
+  Gaussian exploration noise, in normalised action units), and ``env_kwargs`` (keyword
+  arguments of ``gym.make`` for the *training* copies only, e.g. ``terminate_on_collision:
+  false``; evaluation always uses the registered env unchanged);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -32,6 +34,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "eval_episodes": int,
     "checkpoint_freq": int,
     "action_noise_std": (int, float),
+    "env_kwargs": dict,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

@@ -120,12 +120,16 @@ def _check_args(args: Args) -> None:
             raise ValueError(f"{name} must be >= 1, got {value}")
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, normalize: bool) -> Any:
+def make_vec_env(
+    env_id: str, n_envs: int, seed: int, normalize: bool, env_kwargs: dict[str, Any] | None = None
+) -> Any:
     """``n_envs`` Monitor-wrapped copies in a DummyVecEnv, optionally VecNormalize-d."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    venv = sb3_make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)
+    venv = sb3_make_vec_env(
+        env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=env_kwargs
+    )
     if normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=10.0)
     return venv
@@ -299,7 +303,7 @@ def main(args: Args) -> dict[str, Any]:
         shutil.rmtree(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    venv = make_vec_env(args.env, run["n_envs"], args.seed, run["normalize"])
+    venv = make_vec_env(args.env, run["n_envs"], args.seed, run["normalize"], run.get("env_kwargs"))
     eval_env = gym.make(args.env)
     cls = algorithm_class(args.algo)
     try:

@@ -1,0 +1,258 @@
+"""train.py, the hyperparameter files and the trained-model policies."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gym_cnc  # noqa: F401
+from baselines import make_policy
+from baselines.rl.hyperparams import ALGOS, HYPERPARAMS_DIR, load_hyperparams
+from baselines.rl.policy import SB3Policy
+from baselines.rl.training import Args, main, parse_args
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = """
+default:
+  timesteps: 256
+  eval_freq: 128
+  checkpoint_freq: 128
+  {extra}
+  policy_kwargs: {{net_arch: [8, 8]}}
+"""
+TINY_EXTRA = {
+    "ppo": "n_steps: 64\n  batch_size: 32\n  n_epochs: 2",
+    "sac": "learning_starts: 64\n  batch_size: 16\n  buffer_size: 1000",
+    "td3": "learning_starts: 64\n  batch_size: 16\n  buffer_size: 1000\n  action_noise_std: 0.05",
+}
+
+
+def _tiny(tmp_path: Path, algo: str) -> str:
+    path = tmp_path / f"{algo}.yaml"
+    path.write_text(TINY.format(extra=TINY_EXTRA[algo]))
+    return str(path)
+
+
+def _args(tmp_path: Path, algo: str, name: str, **kw: object) -> Args:
+    return Args(
+        algo=algo,
+        env="gym_cnc/Square-v0",
+        hyperparams=_tiny(tmp_path, algo),
+        run_dir=str(tmp_path / name),
+        progress=False,
+        **kw,  # type: ignore[arg-type]
+    )
+
+
+def _params(run_dir: Path, algo: str) -> list[np.ndarray]:
+    policy = SB3Policy(run_dir, algo=algo)
+    return [p.detach().numpy().copy() for p in policy.model.policy.parameters()]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ALGOS)
+def test_tiny_seeded_training_is_deterministic(tmp_path: Path, algo: str) -> None:
+    first = main(_args(tmp_path, algo, "a", seed=3))
+    second = main(_args(tmp_path, algo, "b", seed=3))
+    for p, q in zip(_params(tmp_path / "a", algo), _params(tmp_path / "b", algo), strict=True):
+        np.testing.assert_array_equal(p, q)
+    assert _scores(first) == _scores(second)
+    assert _eval_rows(tmp_path / "a") == _eval_rows(tmp_path / "b")
+    other = main(_args(tmp_path, algo, "c", seed=4))
+    assert _scores(other) != _scores(first)
+
+
+def _scores(metadata: dict[str, Any]) -> dict[str, float]:
+    """The final metrics without the wall-clock ones."""
+    return {k: v for k, v in metadata["final_metrics"].items() if "compute" not in k}
+
+
+def _eval_rows(run_dir: Path) -> list[list[str]]:
+    """evaluations.csv without its wall-time column."""
+    rows = (run_dir / "evaluations.csv").read_text().splitlines()
+    return [[c for i, c in enumerate(r.split(",")) if i != 1] for r in rows]
+
+
+@pytest.mark.slow
+def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        str(ROOT / "train.py"),
+        "--algo",
+        "sac",
+        "--env",
+        "gym_cnc/Square-v0",
+        "--hyperparams",
+        _tiny(tmp_path, "sac"),
+        "--run-dir",
+        str(run_dir),
+        "--no-progress",
+    ]
+    subprocess.run(cmd, check=True, cwd=tmp_path, capture_output=True)
+    for name in ("model.zip", "obs_norm.npz", "metadata.json", "evaluations.csv"):
+        assert (run_dir / name).is_file(), name
+    assert (run_dir / "learning_curve.png").stat().st_size > 1000
+    assert any((run_dir / "tb").rglob("events.out.tfevents.*"))
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    assert meta["timesteps"] == 256 and meta["seed"] == 0
+    assert {"torch", "stable_baselines3", "gymnasium", "gym_cnc"} <= set(meta["versions"])
+    assert set(meta["final_metrics"]) >= {"mse_x", "mse_y", "mse_theta", "collided"}
+    assert meta["wall_time_s"] >= 0.0
+    lines = (run_dir / "evaluations.csv").read_text().splitlines()
+    assert lines[0].startswith("timesteps,") and [int(r.split(",")[0]) for r in lines[1:]] == [
+        128,
+        256,
+    ]
+    checkpoint = run_dir / "checkpoints" / "model_128_steps.zip"
+    assert checkpoint.is_file() and (run_dir / "checkpoints" / "replay_buffer.pkl").is_file()
+    # A second run into the same directory is refused unless resuming or overwriting.
+    refused = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
+    assert refused.returncode != 0 and "--overwrite" in refused.stderr
+    resumed = main(
+        Args(
+            algo="sac",
+            env="gym_cnc/Square-v0",
+            hyperparams=_tiny(tmp_path, "sac"),
+            run_dir=str(run_dir),
+            resume=str(checkpoint),
+            timesteps=384,
+            progress=False,
+        )
+    )
+    assert resumed["timesteps"] == 384
+
+
+def test_parse_args() -> None:
+    args = parse_args(["--algo", "td3", "--env", "gym_cnc/Square-v0", "--n-envs", "2", "--ship"])
+    assert (args.algo, args.env, args.n_envs, args.ship, args.timesteps) == (
+        "td3",
+        "gym_cnc/Square-v0",
+        2,
+        True,
+        None,
+    )
+    with pytest.raises(SystemExit):
+        parse_args(["--algo", "dqn"])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"algo": "dqn"}, "valid: ppo, sac, td3"),
+        ({"env": "gym_cnc/Nope-v0"}, "gym_cnc/Lemniscate-v0"),
+        ({"timesteps": 0}, "timesteps must be >= 1"),
+    ],
+)
+def test_bad_arguments_name_what_is_wrong(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        main(Args(**{"progress": False, **kwargs}))  # type: ignore[arg-type]
+
+
+def test_unknown_hyperparameter_is_named(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("default:\n  learning_rat: 0.001\n")
+    with pytest.raises(ValueError, match="'learning_rat'.*valid keys:.*learning_rate"):
+        load_hyperparams("sac", "gym_cnc/Square-v0", path)
+    path.write_text("default:\n  n_envs: two\n")
+    with pytest.raises(ValueError, match="n_envs"):
+        load_hyperparams("ppo", "gym_cnc/Square-v0", path)
+    path.write_text("default:\n  policy_kwargs: {activation_fn: swish}\n")
+    with pytest.raises(ValueError, match="activation_fn must be one of"):
+        load_hyperparams("ppo", "gym_cnc/Square-v0", path)
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_hyperparameters_are_valid(algo: str) -> None:
+    for env_id in gym_cnc.registration.PAPER_ENV_IDS:
+        settings = load_hyperparams(algo, env_id)
+        assert settings["timesteps"] >= 1
+    assert (HYPERPARAMS_DIR / f"{algo}.yaml").read_text().count("#") > 3  # reasoning beside
+
+
+def test_env_overrides_merge_over_defaults(tmp_path: Path) -> None:
+    path = tmp_path / "h.yaml"
+    path.write_text(
+        "default:\n  gamma: 0.9\n  policy_kwargs: {net_arch: [8], log_std_init: -1.0}\n"
+        "gym_cnc/Square-v0:\n  gamma: 0.95\n  policy_kwargs: {net_arch: [4]}\n"
+    )
+    square = load_hyperparams("ppo", "gym_cnc/Square-v0", path)
+    assert square["gamma"] == 0.95
+    assert square["policy_kwargs"] == {"net_arch": [4], "log_std_init": -1.0}
+    assert load_hyperparams("ppo", "gym_cnc/Lemniscate-v0", path)["gamma"] == 0.9
+
+
+@pytest.mark.slow
+def test_model_for_another_observation_space_is_refused(tmp_path: Path) -> None:
+    main(_args(tmp_path, "ppo", "run"))
+    policy = SB3Policy(tmp_path / "run")  # the algorithm comes from metadata.json
+    assert policy.algo == "ppo"
+    other = gym.spaces.Box(-1.0, 1.0, (5,), np.float32)
+    with pytest.raises(ValueError, match=r"trained on observations of shape \(21,\)"):
+        SB3Policy(tmp_path / "run", observation_space=other)
+    with pytest.raises(ValueError, match="no trained model"):
+        SB3Policy(tmp_path / "missing")
+
+
+def test_missing_shipped_model_lists_the_shipped_ones() -> None:
+    env = gym.make("gym_cnc/Tracking-v0")
+    with pytest.raises(ValueError, match="no shipped sac model for 'gym_cnc/Tracking-v0'"):
+        make_policy("sac", env)
+
+
+SHIPPED = [(algo, env_id) for algo in ALGOS for env_id in gym_cnc.registration.PAPER_ENV_IDS]
+
+
+@pytest.mark.parametrize(("algo", "env_id"), SHIPPED)
+def test_shipped_models_load_and_act_like_the_scripted_policies(algo: str, env_id: str) -> None:
+    env = gym.make(env_id)
+    policy = make_policy(algo, env)
+    scripted = make_policy("backstepping", env)
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs, state=None, episode_start=np.array([True]))
+    scripted_action, scripted_state = scripted.predict(obs, episode_start=np.array([True]))
+    assert action.shape == scripted_action.shape == env.action_space.shape
+    assert action.dtype == np.float32 and env.action_space.contains(action)
+    assert state is None and scripted_state is None
+    again, _ = policy.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(again, policy.predict(obs, deterministic=True)[0])
+    assert policy.metadata["args"]["env"] == env_id and policy.metadata["args"]["algo"] == algo
+    # The shipped files are small.
+    assert sum(p.stat().st_size for p in policy.model_dir.iterdir()) < 1_000_000
+
+
+def test_learning_curves_figure(tmp_path: Path) -> None:
+    from baselines.rl.curves import plot_learning_curves
+
+    header = "timesteps,wall_s,ep_return,mse_x,mse_y,mse_theta,collided,min_clearance\n"
+    for algo in ("ppo", "sac"):
+        folder = tmp_path / algo / "Square-v0"
+        folder.mkdir(parents=True)
+        rows = "".join(f"{k * 100},1.0,2.0,0.1,0.2,0.3,{k % 2},inf\n" for k in range(1, 4))
+        (folder / "evaluations.csv").write_text(header + rows)
+    out = tmp_path / "curves.png"
+    files = plot_learning_curves(out, tmp_path)
+    assert len(files) == 2 and out.stat().st_size > 5000
+    with pytest.raises(ValueError, match="no evaluations.csv"):
+        plot_learning_curves(out, tmp_path / "empty")
+
+
+def test_env_kwargs_reach_the_training_copies_only(tmp_path: Path) -> None:
+    from baselines.rl.training import make_vec_env
+
+    path = tmp_path / "h.yaml"
+    path.write_text("default:\n  env_kwargs: {terminate_on_collision: false}\n")
+    settings = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0", path)
+    assert settings["env_kwargs"] == {"terminate_on_collision": False}
+    venv = make_vec_env("gym_cnc/SquareObstacle-v0", 2, 0, True, settings["env_kwargs"])
+    assert [e.unwrapped.terminate_on_collision for e in venv.venv.envs] == [False, False]
+    shipped = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")
+    assert shipped["env_kwargs"] == {"terminate_on_collision": False}
+    assert "env_kwargs" not in load_hyperparams("sac", "gym_cnc/Square-v0")
