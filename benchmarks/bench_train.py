@@ -24,8 +24,6 @@ import platform
 import time
 from typing import Any
 
-import numpy as np
-
 import gym_cnc  # noqa: F401
 from baselines.rl.hyperparams import ALGOS, algorithm_class, load_hyperparams, split
 from baselines.rl.training import make_vec_env

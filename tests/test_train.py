@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import gym_cnc  # noqa: F401
+import gym_cnc
 from baselines import make_policy
 from baselines.rl.hyperparams import ALGOS, HYPERPARAMS_DIR, load_hyperparams
 from baselines.rl.policy import SB3Policy
@@ -159,7 +159,7 @@ def test_bad_arguments_name_what_is_wrong(kwargs: dict[str, object], message: st
 def test_unknown_hyperparameter_is_named(tmp_path: Path) -> None:
     path = tmp_path / "bad.yaml"
     path.write_text("default:\n  learning_rat: 0.001\n")
-    with pytest.raises(ValueError, match="'learning_rat'.*valid keys:.*learning_rate"):
+    with pytest.raises(ValueError, match=r"'learning_rat'.*valid keys:.*learning_rate"):
         load_hyperparams("sac", "gym_cnc/Square-v0", path)
     path.write_text("default:\n  n_envs: two\n")
     with pytest.raises(ValueError, match="n_envs"):
@@ -240,7 +240,7 @@ def test_learning_curves_figure(tmp_path: Path) -> None:
     out = tmp_path / "curves.png"
     files = plot_learning_curves(out, tmp_path)
     assert len(files) == 2 and out.stat().st_size > 5000
-    with pytest.raises(ValueError, match="no evaluations.csv"):
+    with pytest.raises(ValueError, match=r"no evaluations\.csv"):
         plot_learning_curves(out, tmp_path / "empty")
 
 
