@@ -1,0 +1,1 @@
+"""The pieces of ``python -m baselines.compare``: scenarios, jobs, report and figures."""
