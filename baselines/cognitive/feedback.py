@@ -8,17 +8,27 @@ Pure functions; the policy composes them.
   v_c = v_r cos e_theta + k_x e_x,  omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta.
 * :func:`command_rate` — eq. 13: the time derivative of v_c for frozen v_r, omega_r and gains.
 * :func:`pole_placement_gains` — eqs. 19–21: k* from the desired poles z_1, z_2, z_3, in the
-  form NOTES.md §4 derives (``form="derived"``, default) or as printed (``form="printed"``).
+  form NOTES.md §4 derives (``form="derived"``, default) or as printed (``form="printed"``),
+  optionally with k_theta raised to 2 xi sqrt(k_y) (``GainDesign.lateral_damping``).
 * :func:`gain_gradient` — eq. 22's ∂J/∂k for J = ½ |q_r(k+1) - q_m(k+1)|², through the
   identifier's Jacobian with respect to its torque inputs (the paper does not write J out; this is
   NOTES.md §4's most plausible reading); eqs. 23–25 then read k(k) = k*(k) + Δk(k).
-* :func:`acceleration_command` — the acceleration the inverse dynamics turn into torques:
+* The acceleration the inverse dynamics turn into torques, three ways:
 
-  - ``law="literal"``: eq. 13 alone, a = v_c' (NOTES.md §4: it cannot remove a velocity offset;
-    the robot starts at rest and lags);
-  - ``law="corrected"`` (default): a = v_c' + (v_c - v) / t_v, with the reference's own
-    acceleration (v_r', omega_r') fed forward and t_v = Ts, so that the held torque brings the
-    velocity to the command within one control period.
+  - ``"literal"``: eq. 13 alone, a = v_c' (:func:`acceleration_command`; NOTES.md §4: it cannot
+    remove a velocity offset, the robot starts at rest and lags);
+  - ``"corrected"``: NOTES.md §4's a = v_c' + (v_c - v) / t_v with v_c' from eq. 13 at the
+    measured velocities, the reference's own acceleration (v_r', omega_r') fed forward and
+    t_v = Ts (:func:`acceleration_command`; the back-stepping baseline's law);
+  - ``"step-ahead"``: the same correction in discrete time, a = (v_c(k+1) - v(k)) / Ts
+    (:func:`step_ahead_acceleration`), with v_c(k+1) computed by eq. 12 on the *predicted*
+    error at the next sample. To first order v_c(k+1) = v_c(k) + Ts v_c', so this is
+    v_c' + (v_c - v) / Ts with v_c' taken as a one-step difference through the prediction,
+    and the held torque brings the velocity to the command at the sample where it is meant to
+    act. With v_c' from eq. 11 at the measured velocity instead, the "corrected" law feeds the
+    velocity back twice (once through (v_c - v) / Ts, once through k_x e_x' = -k_x v + ...):
+    its velocity loop has a pole at -k_x Ts, about -0.9 with the pole-placement gains at
+    Ts = 0.5 s, and the speed alternates from one sample to the next.
 
 The torques follow from :func:`gym_cnc.dynamics.inverse_dynamics` with the *nominal* robot.
 """
@@ -34,6 +44,7 @@ import numpy as np
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
 
 Law = Literal["corrected", "literal"]
+GradientLaw = Literal["corrected", "literal", "step-ahead"]
 GainForm = Literal["derived", "printed"]
 
 
@@ -50,6 +61,12 @@ class GainDesign:
         v_floor: v_r is clamped to at least this in eqs. 20–21 (k_y* grows as 1 / v_r²) [m/s].
         gain_min: every gain is kept at least this (eq. 18 requires k > 0).
         gain_max: (k_x, k_y, k_theta) upper limits.
+        lateral_damping: raise k_theta to at least 2 xi sqrt(k_y) (then cap it). Linearised
+            about the reference, eqs. 11–12 give e_y'' + k_theta v_r e_y' + k_y v_r² e_y = 0
+            for the lateral error, of damping k_theta / (2 sqrt(k_y)); with eq. 20's
+            k_theta = k_x (about 1.7) and the k_y a slow reference needs (eq. 21 grows as
+            1 / v_r²), that is 0.1–0.2, and the robot swings across the path after every
+            corner. The floor gives the lateral loop the same damping xi as the poles.
     """
 
     damping: float = 0.7
@@ -59,6 +76,7 @@ class GainDesign:
     v_floor: float = 0.05
     gain_min: float = 0.05
     gain_max: tuple[float, float, float] = (4.0, 60.0, 4.0)
+    lateral_damping: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 < self.damping < 1.0:
@@ -87,6 +105,8 @@ def pole_placement_gains(
 ) -> tuple[float, float, float]:
     """k_x*, k_y*, k_theta* of eqs. 20–21, clamped to ``[gain_min, gain_max]``.
 
+    With ``design.lateral_damping`` k_theta is raised to 2 xi sqrt(k_y) before the clamp.
+
     Eq. 20: k_x* = k_theta* = (S + 3) / (Ts (1 + v_r)), S = z_1 + z_2 + z_3.
     Eq. 21, derived (NOTES.md §4), with P = z_1 z_2 + z_1 z_3 + z_2 z_3:
     k_y* = [P - 3 - Ts² omega_r² + 2 (S + 3) - v_r ((S + 3) / (1 + v_r))²] / (Ts² v_r²);
@@ -104,11 +124,11 @@ def pole_placement_gains(
     else:
         ky = (p - 3.0 - ts**2 * v**2 + 2.0 * (s + 3.0) - ts * v * ratio2) / (ts**2 * v**2)
     lo, hi = design.gain_min, design.gain_max
-    return (
-        min(max(kx, lo), hi[0]),
-        min(max(ky, lo), hi[1]),
-        min(max(kx, lo), hi[2]),
-    )
+    ky = min(max(ky, lo), hi[1])
+    kth = kx
+    if design.lateral_damping:
+        kth = max(kth, 2.0 * design.damping * math.sqrt(ky))
+    return min(max(kx, lo), hi[0]), ky, min(max(kth, lo), hi[2])
 
 
 def robot_frame_error(
@@ -210,6 +230,23 @@ def acceleration_command(
     return a_v, a_w, v_c, w_c
 
 
+def step_ahead_acceleration(
+    command: tuple[float, float], velocity: tuple[float, float], dt: float
+) -> tuple[float, float]:
+    """The "step-ahead" law: a = (v_c(k+1) - v(k)) / Ts (see the module docstring).
+
+    Args:
+        command: (v_c, omega_c) of eq. 12 on the error predicted for the next sample.
+        velocity: the robot's (v, omega) now.
+        dt: Ts [s].
+
+    Returns:
+        (a_v, a_omega) [m/s², rad/s²]: held over the period, they bring (v, omega) to the
+        command at the next sample.
+    """
+    return (command[0] - velocity[0]) / dt, (command[1] - velocity[1]) / dt
+
+
 def torque_command(accel: tuple[float, float], robot: RobotParams) -> tuple[float, float]:
     """Wheel torques (tau_L, tau_R) [N·m] for an acceleration command, clipped to the limit."""
     tau_l, tau_r = inverse_dynamics(accel[0], accel[1], robot)
@@ -225,11 +262,15 @@ def gain_gradient(
     torque_jacobian: np.ndarray,
     robot: RobotParams,
     dt: float,
+    law: GradientLaw = "corrected",
 ) -> np.ndarray:
-    """Eq. 22's ∂J/∂(k_x, k_y, k_theta), J = ½ |q_r(k+1) - q_m(k+1)|², for the corrected law.
+    """Eq. 22's ∂J/∂(k_x, k_y, k_theta), J = ½ |q_r(k+1) - q_m(k+1)|², for one of the laws.
 
-    The chain: k → (v_c, omega_c) (eq. 12) and (v_c', omega_c') (eq. 13) → the corrected
-    law's acceleration → torques by the (linear) inverse dynamics → q_m(k+1) by the identifier.
+    The chain: k → (v_c, omega_c) (eq. 12) and/or (v_c', omega_c') (eq. 13) → the law's
+    acceleration → torques by the (linear) inverse dynamics → q_m(k+1) by the identifier. The
+    torque clip is ignored (the gradient of the unclipped command). With ``"step-ahead"`` the
+    error is the predicted one of :func:`step_ahead_acceleration`, held fixed (its own small
+    dependence on the gains through the prediction is left out).
 
     Args:
         error: (e_x, e_y, e_theta) used for the command.
@@ -239,19 +280,26 @@ def gain_gradient(
         torque_jacobian: (3, 2) ∂q_m(k+1)/∂(tau_L, tau_R) from the identifier.
         robot: nominal robot.
         dt: Ts [s].
+        law: ``"corrected"`` (v_c' + (v_c - v) / Ts), ``"literal"`` (v_c') or ``"step-ahead"``
+            ((v_c - v) / Ts).
 
     Returns:
         (3,) gradient; Δk = -eta × this (eq. 22).
     """
+    if law not in ("corrected", "literal", "step-ahead"):
+        raise ValueError(f"law must be 'corrected', 'literal' or 'step-ahead', got {law!r}")
     e_x, e_y, e_th = error
     ex_dot, ey_dot, eth_dot = error_dot
+    # ∂v_c/∂k (eq. 12) enters through (v_c - v) / Ts, ∂v_c'/∂k (eq. 13) through v_c'.
+    c = 0.0 if law == "literal" else 1.0 / dt
+    r = 0.0 if law == "step-ahead" else 1.0
     d_accel = np.array(
         [  # ∂(a_v, a_omega)/∂(k_x, k_y, k_theta)
-            [e_x / dt + ex_dot, 0.0, 0.0],
+            [c * e_x + r * ex_dot, 0.0, 0.0],
             [
                 0.0,
-                v_ref * (e_y / dt + ey_dot),
-                v_ref * (math.sin(e_th) / dt + math.cos(e_th) * eth_dot),
+                v_ref * (c * e_y + r * ey_dot),
+                v_ref * (c * math.sin(e_th) + r * math.cos(e_th) * eth_dot),
             ],
         ]
     )

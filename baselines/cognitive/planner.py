@@ -52,8 +52,8 @@ from gym_cnc.trajectories import Reference
 CostFn = Callable[[FloatArray], FloatArray]
 """A fitness vectorised over particles: (n_particles, d) positions -> (n_particles,) costs."""
 
-# Footprint radius of the robot (RobotParams.footprint_radius, 0.06 m) plus a 0.02 m margin.
-DEFAULT_INFLATE = 0.08
+# Footprint radius of the robot (RobotParams.footprint_radius, 0.06 m) plus a 0.04 m margin.
+DEFAULT_INFLATE = 0.10
 
 
 # --------------------------------------------------------------------------------------- PSO
@@ -320,14 +320,22 @@ class PlannerParams:
 
     Attributes:
         inflate: margin the obstacles are grown by [m]: the robot's footprint radius (0.06 m)
-            plus 0.02 m (NOTES.md §5).
+            plus 0.04 m for the tracking error (NOTES.md §5); with 0.02 m the robot passed the
+            square's obstacle 3 mm away.
         p: steepness of the obstacle model, eq. 29 [m].
         v_max: V_Imax of eq. 37 [m/s]; 0.3 m/s is a little above the lemniscate's fastest
             reference speed (0.268 m/s).
-        max_widen: how many samples a window may grow by on each side when the paper's
-            start/end samples leave no feasible detour.
-        search_range: R, the largest offset from the chord [m]; ``None`` for 1.5 times the
-            farthest obstacle vertex from the chord plus 0.05 m.
+        max_widen: how many samples a window may grow by on each side when the widened
+            window leaves no feasible detour.
+        extend: samples added on each side of the paper's start/end window before planning
+            (clipped at the reference's ends and at the neighbouring windows). The paper's
+            window starts one sample before the obstacle, so the shortest detour has to turn
+            by up to 65° within a sample; over a longer window it can leave the path gently.
+        smoothness: weight of the turning term S of :func:`detour_cost` [m/rad²]; 0 is the
+            paper's fitness (length only). With ``extend`` > 0 and no turning term, the
+            shortest detour of a curved stretch cuts across it (the lemniscate's lobe).
+        search_range: R, the largest offset from the path [m]; ``None`` for 1.5 times the
+            farthest vertex of the obstacles met from its nearest window sample plus 0.05 m.
         check_segment_speed: also require every segment's |Δposition| / Ts < v_max, not only
             the mean of eq. 37 (off by default, as in the paper).
         pso: swarm settings.
@@ -337,6 +345,8 @@ class PlannerParams:
     p: float = 0.01
     v_max: float = 0.3
     max_widen: int = 10
+    extend: int = 8
+    smoothness: float = 0.3
     search_range: float | None = None
     check_segment_speed: bool = False
     pso: PSOParams = dataclasses.field(default_factory=PSOParams)
@@ -348,6 +358,13 @@ class PlannerParams:
             )
         if self.max_widen < 0:
             raise ValueError(f"PlannerParams.max_widen must be >= 0, got {self.max_widen}")
+        if self.extend < 0:
+            raise ValueError(f"PlannerParams.extend must be >= 0, got {self.extend}")
+        if not (math.isfinite(self.smoothness) and self.smoothness >= 0):
+            raise ValueError(
+                f"PlannerParams.smoothness must be a finite number >= 0 [m/rad²], got "
+                f"{self.smoothness!r}"
+            )
         if self.search_range is not None and not self.search_range > 0:
             raise ValueError(
                 f"PlannerParams.search_range must be None or > 0 [m], got {self.search_range!r}"
@@ -384,6 +401,7 @@ class Detour:
     history: FloatArray
     ok: bool
     reason: str = ""
+    cost: float = math.inf
 
     @property
     def phi(self) -> int:
@@ -417,35 +435,155 @@ def _failed(
 
 
 def detour_cost(
-    start: FloatArray, end: FloatArray, phi: int, nets: Sequence[ObstacleNet]
+    window: ArrayLike,
+    nets: Sequence[ObstacleNet],
+    smoothness: float = 0.0,
+    before: ArrayLike | None = None,
+    after: ArrayLike | None = None,
+    origin: ArrayLike | None = None,
 ) -> tuple[CostFn, FloatArray, FloatArray]:
-    """The fitness of eq. 36 for offsets of phi via-points evenly spaced on the chord.
+    """The fitness of eq. 36 for offsets of the window's inner samples along the path normal.
 
-    Via-point i (1..phi) is ``start + i/(phi+1) (end - start) + offset_i n`` with n the chord's
-    left unit normal. Cost = length (eq. 35) if no via-point is inside an obstacle (eq. 32,
-    C_o > 0.5) and no segment cuts an inflated polygon (eq. 33), else ``inf`` (eqs. 34, 36).
+    Via-point i (1..phi) is the original sample ``window[i]`` moved by ``offset_i`` along n,
+    the left unit normal of the start→end chord; the first and last samples stay. On a
+    straight, evenly sampled stretch (the paper's square) the via-points are the paper's: evenly
+    spaced along the chord, and for a chord along +x the search is the paper's y-search
+    (NOTES.md §6). Zero offsets give back the original path, curved or not, and since every
+    via-point moves in the same direction a curved stretch cannot fold over itself (offsets
+    along the local normals would, beyond the radius of curvature: about 7 cm at the top of
+    the lemniscate's lobe).
+
+    Cost = MD_Fit + smoothness × S if no via-point is inside an obstacle (eq. 32, C_o > 0.5)
+    and no segment cuts an inflated polygon (eq. 33), else ``inf`` (eqs. 34, 36). MD_Fit is
+    the length of the polyline start → via-points → end [m] (eq. 35). S = Σ_j wrap(ψ_j - ψ°_j)²
+    [rad²] over its segments and the two that join it to the samples just outside the window,
+    ψ_j the segment's direction and ψ°_j that of the original segment it replaces: how far the
+    detour turns away from the path. ``smoothness = 0`` is the paper's fitness.
+
+    Args:
+        window: (phi + 2, 2) the original samples start..end [m], phi >= 1.
+        nets: the (inflated) obstacle models.
+        smoothness: weight of S [m/rad²], >= 0.
+        before, after: (2,) the original samples just before start and just after end, or
+            None at the ends of the reference [m].
+        origin: (3,) the robot's pose (x, y, theta) [m, m, rad] when the detour begins there
+            instead of at ``window[0]`` (a window that begins at sample 0): the polyline starts
+            at (x, y), and S compares its first segment with the robot's heading theta (the
+            others with the original path).
 
     Returns:
-        cost: (n, phi) offsets -> (n,) costs; base: (phi, 2) chord points; normal: (2,).
+        cost: (n, phi) offsets [m] -> (n,) costs; base: (phi, 2) the original via samples;
+        normal: (2,) n.
+
+    Raises:
+        ValueError: the window's first and last samples coincide (no chord).
     """
-    chord = end - start
-    normal = np.array([-chord[1], chord[0]]) / math.hypot(chord[0], chord[1])
-    base = start + np.arange(1, phi + 1)[:, None] / (phi + 1) * chord
+    win = np.asarray(window, dtype=np.float64)
+    base = win[1:-1]
+    chord = win[-1] - win[0]
+    size = math.hypot(chord[0], chord[1])
+    if size < 1e-9:
+        raise ValueError(f"the window's first and last samples coincide at {win[0].tolist()}")
+    normal = np.array([-chord[1], chord[0]]) / size
+    head = [np.asarray(before, dtype=np.float64)[None]] if before is not None else []
+    tail = [np.asarray(after, dtype=np.float64)[None]] if after is not None else []
+    lead = np.concatenate([*head, win[:1]])  # kept samples up to start
+    trail = np.concatenate([win[-1:], *tail])  # kept samples from end
+    original = np.concatenate([lead, base, trail])
+    psi0 = np.arctan2(*np.diff(original, axis=0)[:, ::-1].T)
+    if origin is not None:
+        pose = np.asarray(origin, dtype=np.float64).reshape(3)
+        lead = lead.copy()
+        lead[-1] = pose[:2]
+        psi0[len(head)] = pose[2]
+        chord = win[-1] - lead[-1]
+        size = math.hypot(chord[0], chord[1])
+        if size < 1e-9:
+            raise ValueError(f"origin coincides with the window's last sample {win[-1].tolist()}")
+        normal = np.array([-chord[1], chord[0]]) / size
+    first, last = len(head), len(original) - len(tail)  # path = full[first:last]
 
     def cost(offsets: FloatArray) -> FloatArray:
         via = base + offsets[..., None] * normal  # (n, phi, 2)
         n = len(offsets)
-        path = np.concatenate(
-            [np.broadcast_to(start, (n, 1, 2)), via, np.broadcast_to(end, (n, 1, 2))], axis=1
+        full = np.concatenate(
+            [
+                np.broadcast_to(lead, (n, *lead.shape)),
+                via,
+                np.broadcast_to(trail, (n, *trail.shape)),
+            ],
+            axis=1,
         )
+        path = full[:, first:last]
         step = np.diff(path, axis=1)
-        length = np.sum(np.hypot(step[..., 0], step[..., 1]), axis=1)
+        value = np.sum(np.hypot(step[..., 0], step[..., 1]), axis=1)
+        if smoothness > 0.0:
+            steps = np.diff(full, axis=1)
+            turn = np.arctan2(steps[..., 1], steps[..., 0]) - psi0
+            turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+            value = value + smoothness * np.sum(turn**2, axis=1)
         # eq. 32 on the via-points, eq. 33 on every segment, eq. 34: both must hold.
         inside, hit = _path_hits(path, nets)
         collides = np.any(inside[:, 1:-1], axis=1) | np.any(hit, axis=1)
-        return np.where(collides, np.inf, length)
+        return np.where(collides, np.inf, value)
 
     return cost, base, normal
+
+
+def _search_range(window: FloatArray, nets: Sequence[ObstacleNet]) -> float:
+    """R: 1.5 × the farthest vertex of the obstacles met from its nearest window sample + 5 cm."""
+    hit = [net for net in nets if np.any(_path_hits(window, [net])[1])]
+    verts = np.concatenate([net.vertices for net in (hit or nets)])
+    gap = np.hypot(*(verts[:, None, :] - window[None, :, :]).transpose(2, 0, 1))
+    return 1.5 * float(np.max(np.min(gap, axis=1))) + 0.05
+
+
+def _ramp(crossing: Crossing, start: int, end: int) -> FloatArray:
+    """(phi,) 1 on the crossing's inner samples, falling linearly to 0 at the window's ends."""
+    k = np.arange(start + 1, end, dtype=np.float64)
+    first, last = max(crossing.start, start) + 1, min(crossing.end, end) - 1
+    up = (k - start) / max(first - start, 1)
+    down = (end - k) / max(end - last, 1)
+    return np.clip(np.minimum(up, down), 0.0, 1.0)
+
+
+def _seeds(
+    cost: CostFn,
+    bound: FloatArray,
+    ramp: FloatArray,
+    n_particles: int,
+    rng: np.random.Generator,
+    spread: float = 0.1,
+) -> FloatArray:
+    """Starting positions for the swarm: the best simple detours and jittered copies of the best.
+
+    Candidates: the ramp profile (:func:`_ramp`) and a flat plateau, each at 16 heights up to
+    the search bound. In a window widened by many samples almost all of the box has infinite
+    cost, so a swarm spread uniformly over it has nearly no feasible particle and drifts only
+    towards gbest; started around the lowest feasible ramp it refines a smooth detour.
+
+    Args:
+        cost: the vectorised fitness.
+        bound: (phi,) the far end of the box on this side [m].
+        ramp: (phi,) the ramp profile in [0, 1].
+        n_particles: swarm size; that many seeds are returned (fewer if nothing is feasible).
+        rng: random generator for the jitter.
+        spread: jitter standard deviation as a fraction of |bound|.
+
+    Returns:
+        (s, phi) seeds, s <= n_particles: the four best feasible candidates, then copies of
+        the best with Gaussian jitter; the far plateau alone if no candidate is feasible.
+    """
+    heights = np.linspace(1.0 / 16.0, 1.0, 16)[:, None]
+    candidates = np.concatenate([heights * ramp * bound, heights * bound])
+    values = cost(candidates)
+    order = np.argsort(values, kind="stable")
+    best = [candidates[i] for i in order[: min(4, n_particles)] if np.isfinite(values[i])]
+    if not best:
+        return bound[None].copy()
+    lower, upper = np.minimum(0.0, bound), np.maximum(0.0, bound)
+    jitter = rng.normal(0.0, spread, (n_particles - len(best), len(bound))) * np.abs(bound)
+    return np.concatenate([np.stack(best), np.clip(best[0] + jitter, lower, upper)])
 
 
 def _plan_window(
@@ -457,28 +595,32 @@ def _plan_window(
     dt: float,
     params: PlannerParams,
     rng: np.random.Generator,
+    origin: FloatArray | None = None,
 ) -> Detour:
-    """PSO on both sides of the chord between samples ``start`` and ``end``."""
+    """PSO on both sides of the path between samples ``start`` and ``end``.
+
+    ``origin``, the robot's pose at t = 0, replaces sample 0 when the window begins there.
+    """
     phi = end - start - 1
-    p0, p1 = xy[start], xy[end]
     if phi < 1:
         return _failed(crossing, "no sample between start and end to move", start, end)
-    if math.hypot(*(p1 - p0)) < 1e-9:
+    window = xy[start : end + 1]
+    at_robot = start == 0 and origin is not None
+    first = origin[:2] if at_robot and origin is not None else window[0]
+    if math.hypot(*(window[-1] - first)) < 1e-9:
         return _failed(crossing, "start and end samples coincide: no chord normal", start, end)
-    cost, base, normal = detour_cost(p0, p1, phi, nets)
-    if params.search_range is not None:
-        reach = params.search_range
-    else:
-        window = xy[start : end + 1]
-        hit = [net for net in nets if np.any(_path_hits(window, [net])[1])]
-        verts = np.concatenate([net.vertices for net in (hit or nets)])
-        reach = 1.5 * float(np.max(np.abs((verts - p0) @ normal))) + 0.05
+    before = xy[start - 1] if start > 0 else None
+    after = xy[end + 1] if end + 1 < len(xy) else None
+    cost, base, normal = detour_cost(
+        window, nets, params.smoothness, before, after, origin if at_robot else None
+    )
+    reach = params.search_range or _search_range(window, nets)
+    ramp = _ramp(crossing, start, end)
     best: tuple[float, int, FloatArray, FloatArray] | None = None
     for side in (1, -1):
         bound = np.full(phi, side * reach)
         lower, upper = np.minimum(0.0, bound), np.maximum(0.0, bound)
-        # Plateaus at the far bound: usually feasible, so the swarm has a gbest to follow.
-        seeds = np.stack([bound, 0.5 * bound])
+        seeds = _seeds(cost, bound, ramp, params.pso.n_particles, rng)
         position, value, history = minimize(cost, lower, upper, params.pso, rng, seeds)
         if best is None or value < best[0]:
             best = (value, side, position, history)
@@ -488,14 +630,15 @@ def _plan_window(
         reason = f"no collision-free detour between samples {start} and {end}"
         return _failed(crossing, reason, start, end, history)
     via = base + offsets[:, None] * normal
-    path = np.concatenate([p0[None], via, p1[None]])
+    path = np.concatenate([first[None], via, window[-1:]])
     seg = np.hypot(*np.diff(path, axis=0).T)
-    speed = value / (phi * dt)  # eqs. 37–38
+    length = float(np.sum(seg))
+    speed = length / (phi * dt)  # eqs. 37–38
     max_segment_speed = float(np.max(seg) / dt)
     reason = ""
     if not speed < params.v_max:
         reason = (
-            f"detour of {value:.3f} m over {phi} samples needs {speed:.3f} m/s >= "
+            f"detour of {length:.3f} m over {phi} samples needs {speed:.3f} m/s >= "
             f"v_max = {params.v_max} m/s (eqs. 37-38)"
         )
     elif params.check_segment_speed and not max_segment_speed < params.v_max:
@@ -507,12 +650,13 @@ def _plan_window(
         via_points=via,
         offsets=offsets,
         side=side,
-        length=value,
+        length=length,
         speed=speed,
         max_segment_speed=max_segment_speed,
         history=history,
         ok=not reason,
         reason=reason,
+        cost=value,
     )
 
 
@@ -525,6 +669,7 @@ def _plan_crossing(
     dt: float,
     params: PlannerParams,
     rng: np.random.Generator,
+    origin: FloatArray | None = None,
 ) -> tuple[Detour, int]:
     """Plan one crossing, widening its window within [lo, hi] until a detour works.
 
@@ -538,16 +683,18 @@ def _plan_crossing(
     if crossing.end >= k:
         return _failed(crossing, "the last reference sample is inside an obstacle"), 0
     detour = _failed(crossing, "not planned")
-    for widen in range(params.max_widen + 1):
+    first = params.extend
+    for widen in range(first, first + params.max_widen + 1):
         start, end = max(crossing.start - widen, lo), min(crossing.end + widen, hi)
-        if widen > 0 and (start, end) == (detour.start, detour.end):
+        if widen > first and (start, end) == (detour.start, detour.end):
             break  # boxed in on both sides
-        detour = _plan_window(xy, crossing, start, end, nets, dt, params, rng)
+        detour = _plan_window(xy, crossing, start, end, nets, dt, params, rng, origin)
         if detour.ok:
             return detour, 0
-    if detour.start == lo and lo > 0 and crossing.start - params.max_widen < lo:
+    reach = params.extend + params.max_widen
+    if detour.start == lo and lo > 0 and crossing.start - reach < lo:
         return detour, -1
-    if detour.end == hi and hi < k - 1 and crossing.end + params.max_widen > hi:
+    if detour.end == hi and hi < k - 1 and crossing.end + reach > hi:
         return detour, 1
     return detour, 0
 
@@ -582,6 +729,7 @@ def replan(
     params: PlannerParams | None = None,
     rng: np.random.Generator | None = None,
     name: str | None = None,
+    origin: ArrayLike | None = None,
 ) -> ReplanResult:
     """Find every crossing of the reference with an obstacle and splice a PSO detour into it.
 
@@ -596,8 +744,14 @@ def replan(
         params: planner settings (default :class:`PlannerParams`).
         rng: random generator for PSO (default ``numpy.random.default_rng(0)``).
         name: name of the new reference (default ``"<name>_replanned"``).
+        origin: (3,) the robot's pose (x, y, theta) at t = 0 [m, m, rad], if known. A detour
+            whose window begins at sample 0 then begins at the robot, along its heading,
+            rather than at the reference's first sample (sample 0 of the new reference is
+            moved there): a robot that starts off the path is not sent back across it on the
+            way round an obstacle just ahead.
     """
     params = params or PlannerParams()
+    pose0 = None if origin is None else np.asarray(origin, dtype=np.float64).reshape(3)
     rng = rng if rng is not None else np.random.default_rng(0)
     nets = build_nets(obstacles_vertices, p=params.p, inflate=params.inflate)
     xy = np.stack([reference.x, reference.y], axis=1)
@@ -609,7 +763,9 @@ def replan(
     while i < len(pending):
         lo = detours[-1].end if detours else 0
         hi = pending[i + 1].start if i + 1 < len(pending) else k - 1
-        detour, blocked = _plan_crossing(xy, pending[i], lo, hi, nets, reference.dt, params, rng)
+        detour, blocked = _plan_crossing(
+            xy, pending[i], lo, hi, nets, reference.dt, params, rng, pose0
+        )
         if blocked == 1:
             pending[i : i + 2] = [Crossing(pending[i].start, pending[i + 1].end)]
             continue
@@ -624,6 +780,8 @@ def replan(
     for d in detours:
         if d.ok:
             new_xy[d.start + 1 : d.end] = d.via_points
+            if d.start == 0 and pose0 is not None:
+                new_xy[0] = pose0[:2]
     new_ref = Reference.from_positions(
         new_xy[:, 0], new_xy[:, 1], reference.dt, name=name or f"{reference.name}_replanned"
     )
@@ -641,3 +799,39 @@ def replan(
         detours=tuple(detours),
         nets=nets,
     )
+
+
+def stop_short(result: ReplanResult, origin: ArrayLike | None = None) -> tuple[Reference, int]:
+    """The fallback when re-planning fails: follow the plan, then stop before the obstacle.
+
+    The reference is ``result.reference`` (the detours that worked are spliced in) up to the
+    start sample of the first crossing that got no detour (the sample just before the path
+    meets the inflated obstacle, so at least ``inflate`` minus the robot's radius from it), and
+    that sample repeated for the rest of the episode (v_r = omega_r = 0). If the reference's
+    first sample is already inside an obstacle, every sample is ``origin`` (the robot holds its
+    initial position), or the first sample when no origin is given.
+
+    Args:
+        result: a :func:`replan` result.
+        origin: (2,) or (3,) the robot's initial position or pose [m, m, rad].
+
+    Returns:
+        (reference, sample): the fallback reference, same K and dt, and the sample it stops at
+        (0 when it holds from the start); ``(result.reference, -1)`` when ``result.ok``.
+    """
+    failed = [d for d in result.detours if not d.ok]
+    if result.ok or not failed:
+        return result.reference, -1
+    ref = result.reference
+    x, y = ref.x.copy(), ref.y.copy()
+    sample = max(min(d.crossing.start for d in failed), 0)
+    if min(d.crossing.start for d in failed) < 0:
+        if origin is not None:
+            point = np.asarray(origin, dtype=np.float64).reshape(-1)[:2]
+            x[:], y[:] = point[0], point[1]
+        else:
+            x[:], y[:] = x[0], y[0]
+    else:
+        x[sample:], y[sample:] = x[sample], y[sample]
+    stopped = Reference.from_positions(x, y, ref.dt, name=f"{ref.name}_stopped")
+    return stopped, sample

@@ -4,27 +4,42 @@
 
 1. the measured pose q(k), rebuilt from the observation and the environment's reference sample
    k (``gym_cnc.env.TrackingEnv`` observation entries 0–3, 6–7);
-2. the posture identifier (eqs. 4–6): its modelled pose q_m(k), the one-step prediction from
-   q(k-1) and the torques applied over the last period, after one on-line adaptation step on
-   the measured q(k) (``identifier.adapt``);
-3. the errors of eq. 10 between the (re-planned) reference and q_m(k);
-4. the gains k* by pole placement (eqs. 19–21) from v_r, omega_r, plus Δk by gradient descent
-   (eq. 22, ``feedback.gain_gradient`` through ``identifier.jacobian_torque``), every gain kept
-   positive (eq. 18); eqs. 23–25 read k(k) = k*(k) + Δk(k);
-5. the back-stepping velocity command (eq. 12) and the acceleration command of the chosen law
-   (eq. 13 as printed, ``"literal"``, or with the feed-forward and velocity-error terms of
-   NOTES.md §4, ``"corrected"``);
-6. the wheel torques by the inverse dynamics of the *nominal* robot, normalised by its torque
-   limit.
+2. one on-line adaptation step of the posture identifier (eqs. 4–6) on the measured q(k), for
+   the inputs it was given at k-1 (``identifier.adapt``), and its context advanced;
+3. the first step-ahead action (the paper's "best control data action was the first
+   step-ahead action"): the identifier's prediction q_m(k+1) of the pose at the next sample,
+   given the measured state and the torque being chosen; the errors of eq. 10 between the
+   (re-planned) reference sample q_r(k+1) and q_m(k+1); eq. 12 with v_r, omega_r of sample k+1;
+   the acceleration of the chosen law; the torque by the inverse dynamics. The torque and the
+   prediction depend on each other, so the loop is iterated (``iterations`` times, from the
+   previous step's torque; it contracts: ∂a/∂a ≈ -k_x Ts / 2 ≈ -0.4);
+4. the gains k* by pole placement (eqs. 19–21) at v_r(k+1), omega_r(k+1), with the lateral
+   damping floor k_theta >= 2 xi sqrt(k_y) (``feedback.GainDesign.lateral_damping``), plus Δk by
+   gradient descent (eq. 22) on J = ½ |q_r(k+1) - q_m(k+1)|² through the identifier's torque
+   Jacobian (``identifier.jacobian_torque``), every gain kept in its limits (eq. 18);
+   eqs. 23–25 read k(k) = k*(k) + Δk(k); the torque is recomputed with the adapted gains;
+5. the law: ``"corrected"`` (default) is ``feedback.step_ahead_acceleration``,
+   a = (v_c(k+1) - v(k)) / Ts, NOTES.md §4's correction in discrete time; ``"literal"`` is
+   eq. 13 as printed, a = v_c' (``feedback.acceleration_command``), on the same step-ahead
+   error;
+6. the wheel torques by the inverse dynamics of the *nominal* robot, clipped to its torque
+   limit and normalised by it.
 
 Privileged knowledge (CONVENTIONS.md, Controllers): at each episode start the policy reads
-``env.unwrapped.task`` — the reference, the obstacle vertices and the nominal robot — and
-re-plans the reference around the obstacles by PSO (eqs. 30–38, ``planner.replan``). A learning
-agent gets none of this.
+``env.unwrapped.task`` — the reference, the obstacle vertices, the nominal robot and the initial
+pose — and re-plans the reference around the obstacles by PSO (eqs. 30–38, ``planner.replan``).
+A learning agent gets none of this.
+
+**Fallback.** When the planner cannot get round an obstacle (for example one that covers the
+end of the path, or the first sample), the policy warns (``RuntimeWarning``, with the planner's
+reason) and follows ``planner.stop_short``: the re-planned reference up to the sample before
+the first obstacle it could not avoid, then held still there (v_r = omega_r = 0) for the rest of
+the episode; if the reference starts inside an obstacle, the robot holds its initial position.
+It never drives into an obstacle it knows about.
 
 :class:`BacksteppingPolicy` is the classical reference point: eq. 12 with fixed gains on the
-true pose rebuilt from the observation, the corrected acceleration law, no identifier and no
-re-planning.
+true pose rebuilt from the observation, NOTES.md §4's corrected law in its continuous-time form
+(``feedback.acceleration_command``), no identifier, no prediction and no re-planning.
 """
 
 from __future__ import annotations
@@ -40,7 +55,8 @@ import numpy as np
 from baselines.cognitive import feedback
 from baselines.cognitive import identifier as ident
 from baselines.cognitive.feedback import GainDesign, Law
-from baselines.cognitive.planner import PlannerParams, replan
+from baselines.cognitive.planner import PlannerParams, replan, stop_short
+from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams
 from gym_cnc.scenario import Task
 from gym_cnc.trajectories import Reference
@@ -49,13 +65,21 @@ Pose = tuple[float, float, float]
 
 
 def default_design(dt: float) -> GainDesign:
-    """The tuned pole placement: xi = 0.7, omega_n = 0.8 rad/s, k_y <= 15.
+    """The tuned pole placement: xi = 0.7, omega_n = 0.8 rad/s, k_y <= 60, lateral damping.
 
-    Measured on the four paper scenarios (seed 0): omega_n = 1.0 or more destabilises the
-    square at its corners, and k_y* of eq. 21 (∝ 1 / v_r²) saturates any looser cap at
-    v_r = 0.125 m/s; a cap of 12 or less makes the detour of the square's obstacle too slow.
+    Chosen on the four paper scenarios, seeds 0–4 (docs/controller.md): omega_n = 0.8 and 1.0
+    give nearly the same tracking; caps on k_y of 15 and 30 let the robot drift up to 2 cm
+    further towards the square's obstacle (less clearance); k_x <= 4 never binds (eq. 20 gives
+    about 1.6–1.7 at these speeds); k_theta <= 12 lets the lateral damping floor
+    2 xi sqrt(k_y) reach 10.8 at k_y = 60.
     """
-    return GainDesign(damping=0.7, natural_frequency=0.8, dt=dt, gain_max=(4.0, 15.0, 4.0))
+    return GainDesign(
+        damping=0.7,
+        natural_frequency=0.8,
+        dt=dt,
+        gain_max=(4.0, 60.0, 12.0),
+        lateral_damping=True,
+    )
 
 
 def measured_pose(observation: np.ndarray, reference: Reference, k: int) -> Pose:
@@ -201,9 +225,8 @@ class BacksteppingPolicy(_TaskPolicy):
 @dataclasses.dataclass
 class _IdentifierState:
     params: ident.ElmanParams
-    context: np.ndarray
+    context: np.ndarray  # c(k), for the prediction made at k
     inputs: np.ndarray | None = None  # G(k-1), applied over the last period
-    modelled: Pose | None = None  # q_m(k) predicted at k-1
 
 
 class CognitivePolicy(_TaskPolicy):
@@ -211,20 +234,27 @@ class CognitivePolicy(_TaskPolicy):
 
     Args:
         env: the environment; ``env.unwrapped.task`` is read at each episode start (privileged).
-        law: ``"corrected"`` (default) or ``"literal"`` (eq. 13 as printed).
-        use_identifier: use the identifier's modelled pose q_m for the errors (eq. 10);
-            otherwise the measured pose.
+        law: ``"corrected"`` (default; the step-ahead form of NOTES.md §4's correction) or
+            ``"literal"`` (eq. 13 as printed).
+        use_identifier: predict q(k+1) with the posture identifier (eqs. 4–6); otherwise with
+            the nominal robot model (``gym_cnc.dynamics.step``, no disturbance).
         adapt_gains: add the gradient-descent Δk of eq. 22 (needs the identifier).
         replan: re-plan the reference around obstacles by PSO (eqs. 30–38).
         seed: seeds the PSO generator (one fresh ``numpy.random.Generator`` per episode).
         design: pole-placement settings (eqs. 19–21); default :func:`default_design`.
-        lookahead: the error is taken to reference sample k + lookahead; 0 (the sample the
-            observation refers to) tracks far better than 1 with these gains (measured).
+        iterations: passes of the torque ↔ prediction loop per step (>= 1).
         eta: gradient step of eq. 22.
         identifier_lr: on-line adaptation step of the identifier (normalised LMS fraction);
             0 disables adaptation.
         identifier_path: weights file; the shipped one if None.
-        planner: re-planner settings.
+        planner: re-planner settings (default ``planner.PlannerParams()``).
+
+    Attributes:
+        reference: the reference followed this episode (re-planned, or the fallback).
+        replan_result: the planner's ``ReplanResult`` (None without obstacles or re-planning).
+        fallback_sample: the sample the robot is held at by the fallback, else None.
+        gains: (k_x, k_y, k_theta) used at the last step.
+        delta_k: the accumulated Δk of eq. 22.
     """
 
     def __init__(
@@ -236,7 +266,7 @@ class CognitivePolicy(_TaskPolicy):
         replan: bool = True,
         seed: int = 0,
         design: GainDesign | None = None,
-        lookahead: int = 0,
+        iterations: int = 2,
         eta: float = 0.5,
         identifier_lr: float = 0.05,
         identifier_path: str | None = None,
@@ -245,12 +275,14 @@ class CognitivePolicy(_TaskPolicy):
         super().__init__(env)
         if law not in ("corrected", "literal"):
             raise ValueError(f"law must be 'corrected' or 'literal', got {law!r}")
+        if iterations < 1:
+            raise ValueError(f"iterations must be >= 1, got {iterations}")
         self.law: Law = law
         self.use_identifier = bool(use_identifier)
         self.adapt_gains = bool(adapt_gains) and self.use_identifier
         self.replan = bool(replan)
         self.seed = int(seed)
-        self.lookahead = int(lookahead)
+        self.iterations = int(iterations)
         self.eta = float(eta)
         self.identifier_lr = float(identifier_lr)
         self.planner = planner
@@ -258,9 +290,12 @@ class CognitivePolicy(_TaskPolicy):
         self._design = design
         self.design = design or default_design(0.5)
         self.replan_result: Any = None
+        self.fallback_sample: int | None = None
         self.delta_k = np.zeros(3)
         self.gains: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._ident: _IdentifierState | None = None
+        self._torque: tuple[float, float] = (0.0, 0.0)
+        self._quadrature: dynamics.Quadrature | None = None
 
     def reset(self) -> None:
         """Read the task, re-plan around its obstacles and reset the identifier and Δk."""
@@ -269,53 +304,109 @@ class CognitivePolicy(_TaskPolicy):
         if self._design is None:
             self.design = default_design(self.task.control_dt)
         self.replan_result = None
+        self.fallback_sample = None
         polygons = [np.asarray(p) for p in self.task.obstacles.polygons]
         if self.replan and polygons:
             result = replan(
-                self.task.reference, polygons, self.planner, np.random.default_rng(self.seed)
+                self.task.reference,
+                polygons,
+                self.planner,
+                np.random.default_rng(self.seed),
+                origin=self.task.initial_pose,
             )
             self.replan_result = result
-            if result.ok:
-                self.reference = result.reference
-            else:
+            self.reference = result.reference
+            if not result.ok:
+                self.reference, sample = stop_short(result, self.task.initial_pose)
+                self.fallback_sample = sample
+                where = (
+                    f"at sample {sample} ({self.reference.x[sample]:.3f}, "
+                    f"{self.reference.y[sample]:.3f}) m"
+                    if sample > 0
+                    else "at its initial position"
+                )
                 warnings.warn(
-                    f"re-planning failed ({result.reason}); following the original reference",
+                    f"re-planning failed ({result.reason}); fallback: the robot follows the "
+                    f"re-planned reference and stops {where}, short of the obstacle",
                     RuntimeWarning,
                     stacklevel=2,
                 )
         self.delta_k = np.zeros(3)
+        self._torque = (0.0, 0.0)
+        self._quadrature = dynamics.Quadrature.make(self.task.control_dt)
         if self._base_params is not None:
             self._ident = _IdentifierState(
                 self._base_params, ident.initial_context(self._base_params)
             )
 
-    def _modelled_pose(self, pose: Pose) -> Pose:
-        """q_m(k): the identifier's prediction made at k-1, after adapting to the measured q(k)."""
+    def _advance_identifier(self, pose: Pose) -> None:
+        """Adapt the identifier to the measured q(k) (eq. 6, on-line) and advance its context."""
         st = self._ident
-        if st is None or st.inputs is None or st.modelled is None:
-            return pose
-        modelled = st.modelled
+        if st is None or st.inputs is None:
+            return
         if self.identifier_lr > 0:
             st.params = ident.adapt(
                 st.params, st.context, st.inputs, np.array(pose), self.identifier_lr
             )
-        # Continue the context from the prediction made at k-1.
         _, st.context = ident.forward(st.params, st.context, st.inputs)
-        return modelled
 
-    def _torque(
+    def _predict(
+        self, pose: Pose, velocity: tuple[float, float], torque: tuple[float, float]
+    ) -> Pose:
+        """q_m(k+1) for ``torque`` held over the coming period [m, m, rad]."""
+        st = self._ident
+        if st is not None:
+            q, _ = ident.forward(st.params, st.context, ident.make_inputs(torque, pose, velocity))
+            return float(q[0]), float(q[1]), float(q[2])
+        assert self.task is not None and self._quadrature is not None
+        state = (*pose, *velocity)
+        x, y, theta, _, _ = dynamics.step(
+            state, torque, 0.0, self.task.robot, dynamics.Disturbance.off(), self._quadrature
+        )
+        return float(x), float(y), float(theta)
+
+    def _accel(
         self,
         error: Pose,
         velocity: tuple[float, float],
         ref: tuple[float, float, float, float],
         gains: tuple[float, float, float],
-    ) -> tuple[tuple[float, float], tuple[float, float]]:
+    ) -> tuple[float, float]:
+        """The chosen law's acceleration command for an error predicted at k+1."""
         assert self.task is not None
         v_r, w_r, a_r, alpha_r = ref
+        dt = self.task.control_dt
+        if self.law == "corrected":
+            command = feedback.backstepping_command(error, v_r, w_r, gains)
+            return feedback.step_ahead_acceleration(command, velocity, dt)
         a_v, a_w, _, _ = feedback.acceleration_command(
-            error, velocity, (v_r, w_r), (a_r, alpha_r), gains, self.task.control_dt, self.law
+            error, velocity, (v_r, w_r), (a_r, alpha_r), gains, dt, "literal"
         )
-        return feedback.torque_command((a_v, a_w), self.task.robot), (a_v, a_w)
+        return a_v, a_w
+
+    def _step_ahead(
+        self,
+        pose: Pose,
+        velocity: tuple[float, float],
+        target: Pose,
+        ref: tuple[float, float, float, float],
+        gains: tuple[float, float, float],
+        torque: tuple[float, float],
+    ) -> tuple[tuple[float, float], Pose, Pose]:
+        """Iterate torque → q_m(k+1) → error (eq. 10) → command → torque.
+
+        Returns:
+            (torque [N·m], the last predicted pose, its error against ``target``).
+        """
+        assert self.task is not None
+        predicted = error = pose
+        for _ in range(self.iterations):
+            predicted = self._predict(pose, velocity, torque)
+            error = feedback.robot_frame_error(predicted, target)
+            torque = feedback.torque_command(
+                self._accel(error, velocity, ref, gains), self.task.robot
+            )
+        return torque, predicted, error
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         assert self.task is not None and self.reference is not None
@@ -323,39 +414,36 @@ class CognitivePolicy(_TaskPolicy):
         dt = self.task.control_dt
         pose = measured_pose(obs, self.task.reference, self.k)
         velocity = (float(obs[6]), float(obs[7]))
-        model_pose = self._modelled_pose(pose) if self.use_identifier else pose
+        self._advance_identifier(pose)
 
-        ref_pose, v_r, w_r, a_r, alpha_r = _reference_sample(
-            self.reference, self.k + self.lookahead
-        )
+        # The step-ahead target: the (re-planned) reference at the next sample.
+        target, v_r, w_r, a_r, alpha_r = _reference_sample(self.reference, self.k + 1)
         ref = (v_r, w_r, a_r, alpha_r)
-        error = feedback.robot_frame_error(model_pose, ref_pose)
         k_star = np.array(feedback.pole_placement_gains(v_r, w_r, self.design))
         lo = self.design.gain_min
         hi = np.array(self.design.gain_max)
         gains_arr = np.clip(k_star + self.delta_k, lo, hi)
         gains = (float(gains_arr[0]), float(gains_arr[1]), float(gains_arr[2]))
-        torque, _ = self._torque(error, velocity, ref, gains)
+        torque, predicted, error = self._step_ahead(
+            pose, velocity, target, ref, gains, self._torque
+        )
 
         st = self._ident
-        if st is not None:
+        if st is not None and self.adapt_gains:
             inputs = ident.make_inputs(torque, pose, velocity)
-            if self.adapt_gains:
-                predicted, _ = ident.forward(st.params, st.context, inputs)
-                target, *_ = _reference_sample(self.reference, self.k + 1)
-                pe = np.array(target) - predicted
-                pe[2] = math.remainder(float(pe[2]), 2.0 * math.pi)
-                jac = ident.jacobian_torque(st.params, st.context, inputs)
-                e_dot = feedback.error_rate(error, velocity[0], velocity[1], v_r, w_r)
-                grad = feedback.gain_gradient(error, e_dot, v_r, pe, jac, robot, dt)
-                # Δk(k) accumulates (eq. 22) but k*(k) + Δk(k) stays within the gain limits.
-                self.delta_k = np.clip(self.delta_k - self.eta * grad, lo - k_star, hi - k_star)
-                gains_arr = k_star + self.delta_k
-                gains = (float(gains_arr[0]), float(gains_arr[1]), float(gains_arr[2]))
-                torque, _ = self._torque(error, velocity, ref, gains)
-                inputs = ident.make_inputs(torque, pose, velocity)
-            predicted, _ = ident.forward(st.params, st.context, inputs)
-            st.inputs = inputs
-            st.modelled = (float(predicted[0]), float(predicted[1]), float(predicted[2]))
+            pe = np.array(target) - np.array(predicted)
+            pe[2] = math.remainder(float(pe[2]), 2.0 * math.pi)
+            jac = ident.jacobian_torque(st.params, st.context, inputs)
+            e_dot = feedback.error_rate(error, velocity[0], velocity[1], v_r, w_r)
+            law: feedback.GradientLaw = "step-ahead" if self.law == "corrected" else "literal"
+            grad = feedback.gain_gradient(error, e_dot, v_r, pe, jac, robot, dt, law)
+            # Δk(k) accumulates (eq. 22) but k*(k) + Δk(k) stays within the gain limits.
+            self.delta_k = np.clip(self.delta_k - self.eta * grad, lo - k_star, hi - k_star)
+            gains_arr = k_star + self.delta_k
+            gains = (float(gains_arr[0]), float(gains_arr[1]), float(gains_arr[2]))
+            torque, _, _ = self._step_ahead(pose, velocity, target, ref, gains, torque)
+        if st is not None:
+            st.inputs = ident.make_inputs(torque, pose, velocity)
+        self._torque = torque
         self.gains = gains
         return _to_action(torque, robot)
