@@ -20,6 +20,7 @@ import numpy as np
 
 import gym_cnc  # noqa: F401  (registers the ids)
 from baselines.policies import POLICIES, make_policy
+from baselines.rl.hyperparams import ALGOS
 from gym_cnc.evaluation import Episode, metrics, rollout
 from gym_cnc.trajectories import Reference
 
@@ -40,6 +41,9 @@ class Args:
     """Write the mean metrics (and the per-episode ones) to this JSON file."""
     trajectory: str | None = None
     """Write the first episode's per-step trajectory to this CSV file."""
+    model: str | None = None
+    """For ``ppo``, ``sac``, ``td3``: a model directory written by ``train.py`` (its
+    ``--run-dir``) instead of the shipped model."""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -93,8 +97,16 @@ def main(args: Args) -> dict[str, Any]:
         )
     if args.episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {args.episodes}")
+    if args.model is not None and args.policy not in ALGOS:
+        raise ValueError(
+            f"--model is for the RL policies ({', '.join(ALGOS)}), not {args.policy!r}"
+        )
+    if args.model is not None and not Path(args.model).is_dir():
+        raise ValueError(f"--model {args.model!r} is not a directory (a train.py run directory)")
     env = gym.make(args.env)
     options: dict[str, Any] = {"seed": args.seed} if args.policy.startswith("cognitive") else {}
+    if args.model is not None:
+        options["path"] = args.model
     policy = make_policy(args.policy, env, **options)
     per_episode: list[dict[str, float]] = []
     for i in range(args.episodes):

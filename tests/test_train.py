@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -256,3 +257,16 @@ def test_env_kwargs_reach_the_training_copies_only(tmp_path: Path) -> None:
     shipped = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")
     assert shipped["env_kwargs"] == {"terminate_on_collision": False}
     assert "env_kwargs" not in load_hyperparams("sac", "gym_cnc/Square-v0")
+
+
+def test_evaluate_a_run_directory(tmp_path: Path) -> None:
+    from baselines import evaluate
+
+    main(_args(tmp_path, "ppo", "run"))
+    args = evaluate.Args(policy="ppo", env="gym_cnc/Square-v0", model=str(tmp_path / "run"))
+    result = evaluate.main(args)
+    assert result["mean"]["steps"] > 0 and np.isfinite(result["mean"]["mse_x"])
+    with pytest.raises(ValueError, match="not a directory"):
+        evaluate.main(dataclasses.replace(args, model=str(tmp_path / "missing")))
+    with pytest.raises(ValueError, match="--model is for the RL policies"):
+        evaluate.main(dataclasses.replace(args, policy="cognitive"))

@@ -36,3 +36,12 @@ gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
+
+# RandomTracking-v0: twice the steps for the variety (PPO is cheap per step), 5 evaluation
+# scenarios, and no collision termination in the training copies, as for the obstacle ids.
+gym_cnc/RandomTracking-v0:
+  timesteps: 2000000
+  eval_freq: 50000
+  eval_episodes: 5
+  checkpoint_freq: 500000
+  env_kwargs: {terminate_on_collision: false}

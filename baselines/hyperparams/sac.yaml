@@ -28,12 +28,14 @@ default:
     net_arch: [64, 64]
 
 # A new reference, start offset and obstacles every episode: more steps (~14 min) for the
-# variety, and the mean over 5 evaluation scenarios (reset seeds 0-4) rather than one.
+# variety, and the mean over 5 evaluation scenarios (reset seeds 0-4) rather than one. It has
+# obstacles, so it trains without collision termination too (see below).
 gym_cnc/RandomTracking-v0:
   timesteps: 150000
   eval_freq: 10000
   eval_episodes: 5
   checkpoint_freq: 50000
+  env_kwargs: {terminate_on_collision: false}
 
 # The obstacle ids: train without ending the episode on contact (the collision term, -10 per
 # step in contact, still applies), so that a collision is a cost to reduce by steering around

@@ -33,3 +33,12 @@ gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
+
+# As in sac.yaml: more steps for the variety of RandomTracking-v0, 5 evaluation scenarios, and
+# no collision termination in the training copies.
+gym_cnc/RandomTracking-v0:
+  timesteps: 150000
+  eval_freq: 10000
+  eval_episodes: 5
+  checkpoint_freq: 50000
+  env_kwargs: {terminate_on_collision: false}
