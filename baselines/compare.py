@@ -23,6 +23,11 @@ Examples::
     python -m baselines.compare                      # everything shipped, 5 seeds
     python -m baselines.compare --quick
     python -m baselines.compare --policies cognitive backstepping --scenarios paper --seeds 3
+    python -m baselines.compare --readme README.md   # also refresh the README's results
+
+With ``--readme FILE`` the block of ``FILE`` between the lines ``<!-- compare:begin -->`` and
+``<!-- compare:end -->`` is replaced by the command, Table 1 beside ours, the ranking, the paper
+scenarios' rows and a figure; the rest of the file is left as it is.
 """
 
 from __future__ import annotations
@@ -85,6 +90,10 @@ class Args:
     """Draw the figures of the paper scenarios."""
     progress: bool = True
     """Show a progress bar."""
+    readme: str | None = None
+    """Also rewrite the results block of this Markdown file (between
+    ``report.README_BEGIN`` and ``report.README_END``): Table 1 beside ours, the ranking, the
+    paper scenarios' rows and a figure."""
 
 
 def _names(values: list[str] | None) -> tuple[str, ...]:
@@ -122,6 +131,11 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--out", default="results", help=docs["out"])
     parser.add_argument("--no-figures", dest="figures", action="store_false", help="no figures")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no bar")
+    parser.add_argument(
+        "--readme",
+        metavar="FILE",
+        help="also rewrite the results block of this Markdown file (e.g. README.md)",
+    )
     ns = parser.parse_args(argv)
     return Args(
         policies=_names(ns.policies),
@@ -133,6 +147,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         out=ns.out,
         figures=ns.figures,
         progress=ns.progress,
+        readme=ns.readme,
     )
 
 
@@ -227,8 +242,8 @@ def _notes(
     for (policy, scenario), runs in failures.items():
         which = ", ".join(str(r.job.seed) for r in runs)
         notes.append(
-            f"- Re-planning failed for `{policy}` on {scenario}, seed(s) {which}; it followed the"
-            f" original reference ({runs[0].replan})."
+            f"- Re-planning failed for `{policy}` on {scenario}, seed(s) {which}; it followed its"
+            f" fallback, stopping short of the obstacle ({runs[0].replan})."
         )
     return notes
 
@@ -247,6 +262,8 @@ def main(args: Args) -> dict[str, Any]:
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if args.readme is not None:
+        report.readme_markers(Path(args.readme))  # fail before the episodes, not after
     scenarios = select_scenarios(args.scenarios or (("quick",) if args.quick else ("all",)))
     policies, skipped = select_policies(args.policies, scenarios)
     seeds = tuple(range(args.first_seed, args.first_seed + n_seeds))
@@ -316,6 +333,20 @@ def main(args: Args) -> dict[str, Any]:
         f" {os.cpu_count()} CPU(s). Wall-clock times: they differ from run to run.",
     ]
     report.write_timing(out, results, policies, scenarios, timing_header)
+    if args.readme is not None:
+        readme = Path(args.readme)
+        here = readme.resolve().parent
+        figure = next((out / "figures" / f"{s}.png" for s in drawn if "obstacle" in s), None)
+        report.update_readme(
+            readme,
+            report.readme_lines(
+                rows,
+                ranking,
+                command,
+                Path(os.path.relpath(out.resolve() / "table.md", here)),
+                None if figure is None else Path(os.path.relpath(figure.resolve(), here)),
+            ),
+        )
 
     print("\n".join(report.ranking_table(ranking)))
     caught = sorted({w for r in results for w in r.warnings})

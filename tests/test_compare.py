@@ -223,3 +223,43 @@ def test_summary_helpers() -> None:
     ranking = summary.rank(rows, ["p", "q", "r"])
     assert [r["policy"] for r in ranking] == ["q", "p", "r"]
     assert [r["clean"] for r in ranking] == [1, 1, 0]
+
+
+def test_readme_block_is_rewritten_and_the_rest_kept(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    before, after = "# Title\n\nintro\n\n", "\n\n## Next\n\ntext\n"
+    readme.write_text(f"{before}{report.README_BEGIN}\nold\n{report.README_END}{after}")
+    args = Args(
+        policies=("backstepping",),
+        scenarios=("square-obstacle",),
+        seeds=1,
+        workers=1,
+        out=str(tmp_path / "results"),
+        progress=False,
+        readme=str(readme),
+    )
+    main(args)
+    text = readme.read_text()
+    assert text.startswith(before + report.README_BEGIN) and text.endswith(
+        report.README_END + after
+    )
+    assert "old" not in text
+    assert "--scenarios square-obstacle --seeds 1 --readme README.md" in text
+    assert "### The paper's Table 1 beside ours" in text and "| square, with obstacle |" in text
+    assert "#### square-obstacle (paper" in text and "| backstepping | scripted |" in text
+    assert "](results/figures/square-obstacle.png)" in text
+    assert (tmp_path / "results" / "figures" / "square-obstacle.png").is_file()
+    first = readme.read_bytes()
+    main(args)
+    assert readme.read_bytes() == first  # idempotent
+
+
+def test_readme_without_markers_fails_before_running(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text("# no markers\n")
+    out = tmp_path / "results"
+    with pytest.raises(ValueError, match="needs the lines '<!-- compare:begin -->'"):
+        main(Args(policies=("backstepping",), out=str(out), readme=str(readme)))
+    assert not out.exists()
+    with pytest.raises(ValueError, match="no such file"):
+        main(Args(policies=("backstepping",), out=str(out), readme=str(tmp_path / "nope.md")))
