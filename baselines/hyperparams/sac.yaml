@@ -42,7 +42,15 @@ gym_cnc/RandomTracking-v0:
 # rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
 # (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
 # Evaluation, during training and after, uses the registered env, which does terminate.
+#
+# And warm-start from the shipped model of the same path without the obstacle (init_from): the
+# reference runs through the obstacle, so from scratch the agent meets the collision penalty
+# before it can track, and SAC's first run without termination (35 k steps) still ended up
+# about 1 m from the path (MSE x 1.3 m²). Starting from a tracker, it only has to learn the
+# detour. The model of the plain id must be trained and shipped first.
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
+  init_from: gym_cnc/Lemniscate-v0
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
+  init_from: gym_cnc/Square-v0

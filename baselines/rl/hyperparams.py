@@ -9,7 +9,9 @@ defaults key by key. Two kinds of key are allowed:
   steps summed over the ``n_envs`` copies), ``checkpoint_freq``, and ``action_noise_std`` (TD3's
   Gaussian exploration noise, in normalised action units), and ``env_kwargs`` (keyword
   arguments of ``gym.make`` for the *training* copies only, e.g. ``terminate_on_collision:
-  false``; evaluation always uses the registered env unchanged);
+  false``; evaluation always uses the registered env unchanged), and ``init_from`` (warm start:
+  a registered id, whose shipped model of the same algorithm is loaded, or a ``train.py`` run
+  directory; training then continues from its weights and observation statistics);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -35,6 +37,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "checkpoint_freq": int,
     "action_noise_std": (int, float),
     "env_kwargs": dict,
+    "init_from": str,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

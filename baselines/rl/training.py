@@ -173,11 +173,29 @@ def _save_norm(venv: Any, path: Path) -> None:
         save_normalization(path, rms.mean, rms.var, venv.clip_obs, venv.epsilon)
 
 
-def _load_norm(venv: Any, path: Path) -> None:
+def _load_norm(venv: Any, path: Path, count: float | None = None) -> None:
+    """Restore saved observation statistics; ``count`` weighs them against new data."""
     if hasattr(venv, "obs_rms") and path.is_file():
         with np.load(path) as data:
             venv.obs_rms.mean = data["mean"].copy()
             venv.obs_rms.var = data["var"].copy()
+        if count is not None:
+            venv.obs_rms.count = float(count)
+
+
+def init_source(algo: str, init_from: str) -> Path:
+    """The model directory ``init_from`` names: a registered id's shipped model, or a folder.
+
+    Raises:
+        ValueError: neither a shipped model nor a run directory holding ``model.zip``.
+    """
+    folder = shipped_model_dir(algo, init_from) if init_from in gym.registry else Path(init_from)
+    if not (folder / MODEL_FILE).is_file():
+        raise ValueError(
+            f"init_from {init_from!r}: no {MODEL_FILE} in {folder} (train and ship that model"
+            " first, or give a train.py run directory)"
+        )
+    return folder
 
 
 def _make_callback(
@@ -330,6 +348,39 @@ def main(args: Args) -> dict[str, Any]:
             algo_kwargs["action_noise"] = NormalActionNoise(
                 np.zeros(n_act), np.full(n_act, float(run["action_noise_std"]))
             )
+    if args.resume is None and "init_from" in run:
+        # Warm start: the source's weights, optimiser states and (SAC) entropy coefficient, this
+        # run's hyperparameters and seed, an empty replay buffer; its observation statistics,
+        # weighted as the steps it was trained on, go on updating with this env's observations.
+        source = init_source(args.algo, run["init_from"])
+        wanted = algo_kwargs.pop("policy_kwargs", None) or {}
+        model = cls.load(
+            source / MODEL_FILE,
+            env=venv,
+            device="cpu",
+            tensorboard_log=tb_dir,
+            seed=args.seed,
+            verbose=0,
+            **algo_kwargs,
+        )
+        source_meta = source / METADATA_FILE
+        steps = (
+            json.loads(source_meta.read_text()).get("timesteps") if source_meta.is_file() else None
+        )
+        _load_norm(venv, source / NORM_FILE, steps)
+        if hasattr(venv, "obs_rms"):
+            # Entries that never varied in the source env (the range readings of a path without
+            # obstacles: variance ~1e-9) get unit variance, so that they enter the network at
+            # their own scale rather than 10^4 times it.
+            rms = venv.obs_rms
+            rms.var = np.where(rms.var < 1e-6, 1.0, rms.var)
+        differ = {k: v for k, v in wanted.items() if model.policy_kwargs.get(k) != v}
+        if differ:
+            raise ValueError(
+                f"init_from {run['init_from']!r}: its network has policy_kwargs"
+                f" {model.policy_kwargs}, this run asks for {differ}"
+            )
+    elif args.resume is None:
         model = cls(
             "MlpPolicy",
             venv,
@@ -341,7 +392,8 @@ def main(args: Args) -> dict[str, Any]:
         )
     start = time.perf_counter()
     callback = _make_callback(run_dir, venv, eval_env, run, start)
-    remaining = run["timesteps"] - model.num_timesteps
+    done = model.num_timesteps if args.resume is not None else 0  # a warm start counts anew
+    remaining = run["timesteps"] - done
     if remaining > 0:
         model.learn(
             remaining,
