@@ -270,3 +270,36 @@ def test_evaluate_a_run_directory(tmp_path: Path) -> None:
         evaluate.main(dataclasses.replace(args, model=str(tmp_path / "missing")))
     with pytest.raises(ValueError, match="--model is for the RL policies"):
         evaluate.main(dataclasses.replace(args, policy="cognitive"))
+
+
+def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
+    main(_args(tmp_path, "sac", "source"))
+    source = tmp_path / "source"
+    path = tmp_path / "init.yaml"
+    # 64 steps, all before learning_starts: no gradient step, so the weights stay the source's.
+    path.write_text(
+        "default:\n  timesteps: 64\n  learning_starts: 64\n  eval_freq: 64\n"
+        "  policy_kwargs: {net_arch: [8, 8]}\n"
+        f"  init_from: {source}\n  env_kwargs: {{terminate_on_collision: false}}\n"
+    )
+    target = tmp_path / "target"
+    args = Args(
+        algo="sac",
+        env="gym_cnc/SquareObstacle-v0",
+        hyperparams=str(path),
+        run_dir=str(target),
+        progress=False,
+    )
+    meta = main(args)
+    assert meta["timesteps"] == 64
+    for a, b in zip(_params(source, "sac"), _params(target, "sac"), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with np.load(source / "obs_norm.npz") as src, np.load(target / "obs_norm.npz") as dst:
+        assert np.all(src["var"][16:] < 1e-6)  # no obstacle on Square-v0: readings constant
+        assert np.all(dst["var"][16:] > 0.01)  # unit variance, then SquareObstacle's readings
+    path.write_text(path.read_text().replace(str(source), str(tmp_path / "nothing")))
+    with pytest.raises(ValueError, match=r"init_from .*: no model\.zip"):
+        main(dataclasses.replace(args, overwrite=True))
+    path.write_text(path.read_text().replace("[8, 8]", "[16, 16]").replace("nothing", "source"))
+    with pytest.raises(ValueError, match="this run asks for"):
+        main(dataclasses.replace(args, overwrite=True))
