@@ -91,6 +91,13 @@ class ObstacleMap:
         for poly in self.polygons:
             poly.setflags(write=False)
         self._edges = [_edges(p) for p in self.polygons]
+        # Bounding circles (vertex mean, farthest vertex): a ray from farther away than a
+        # reading already found cannot meet the polygon sooner, so ranges() skips it.
+        self._circles = [
+            (float(c[0]), float(c[1]), float(np.max(np.hypot(*(p - c).T))))
+            for p in self.polygons
+            for c in [p.mean(axis=0)]
+        ]
 
     def __len__(self) -> int:
         return len(self.polygons)
@@ -122,11 +129,18 @@ class ObstacleMap:
             angles: ray directions relative to the heading [rad].
             max_range: cap [m].
         """
+        near = [
+            edges
+            for edges, (cx, cy, r) in zip(self._edges, self._circles, strict=True)
+            if math.hypot(cx - x, cy - y) - r < max_range
+        ]
+        if not near:
+            return [max_range] * len(angles)
         out = []
         for a in angles:
             dx, dy = math.cos(theta + a), math.sin(theta + a)
             best = max_range
-            for edges in self._edges:
+            for edges in near:
                 best = min(best, _ray_distance(x, y, dx, dy, edges, best))
             out.append(best)
         return out

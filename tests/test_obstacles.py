@@ -161,3 +161,26 @@ def test_padded_repeats_vertex_zero_and_masks_real_vertices() -> None:
     # Asking for less than needed never truncates.
     verts, mask = m.padded(max_polygons=1, max_vertices=2)
     assert verts.shape == (2, 4, 2)
+
+
+def test_ranges_match_marching_along_the_ray() -> None:
+    """Far and near, one polygon or two: each reading is where a fine march first enters one."""
+    m = ObstacleMap(
+        [
+            [[0.0, 0.0], [0.4, 0.0], [0.4, 0.2], [0.0, 0.2]],
+            [[1.5, 1.0], [1.8, 1.2], [1.4, 1.5]],
+        ]
+    )
+    rng = np.random.default_rng(3)
+    steps = np.linspace(0.0, 1.0, 2001)
+    for x, y, theta in rng.uniform([-1.5, -1.5, -math.pi], [3.0, 3.0, math.pi], (200, 3)):
+        if m.signed_distance(x, y) < 0.0:
+            continue
+        angles = [-math.pi / 2, 0.0, math.pi / 4]
+        for a, got in zip(angles, m.ranges(x, y, theta, angles, 1.0), strict=True):
+            points = np.stack(
+                [x + steps * math.cos(theta + a), y + steps * math.sin(theta + a)], axis=1
+            )
+            hit = np.flatnonzero(m.contains(points))
+            expected = steps[hit[0]] if len(hit) else 1.0
+            assert abs(got - expected) <= 1e-3, (x, y, theta, a, got, expected)
