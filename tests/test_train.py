@@ -303,3 +303,17 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
     path.write_text(path.read_text().replace("[8, 8]", "[16, 16]").replace("nothing", "source"))
     with pytest.raises(ValueError, match="this run asks for"):
         main(dataclasses.replace(args, overwrite=True))
+
+
+def test_models_table_reads_the_metadata(tmp_path: Path) -> None:
+    from baselines.rl.curves import models_table
+
+    main(_args(tmp_path, "ppo", "run"))
+    folder = tmp_path / "models" / "ppo" / "Square-v0"
+    folder.mkdir(parents=True)
+    (folder / "metadata.json").write_text((tmp_path / "run" / "metadata.json").read_text())
+    lines = models_table(tmp_path / "models")
+    assert len(lines) == 3 and lines[2].startswith("| ppo | `gym_cnc/Square-v0` | 256 |")
+    assert "`python train.py --algo ppo --env gym_cnc/Square-v0 --seed 0`" in lines[2]
+    with pytest.raises(ValueError, match=r"no metadata\.json"):
+        models_table(tmp_path / "empty")

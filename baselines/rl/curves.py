@@ -5,12 +5,18 @@ Reads ``evaluations.csv`` of every model under ``baselines/models/<algo>/<EnvNam
 every ``eval_freq`` steps) and draws one panel per env id: position MSE (x + y) and heading MSE
 against environment steps, one colour per algorithm. Collided evaluations are marked with a
 cross (their MSE covers only the steps before the collision).
+
+``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
+models: steps, wall time, warm-start source, the final evaluation (reset seed 0) and the
+``train.py`` command that reproduces it.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
+import math
 from pathlib import Path
 
 from baselines.rl.hyperparams import ALGOS
@@ -70,12 +76,50 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
     return files
 
 
+def _g(value: float) -> str:
+    return "inf" if math.isinf(value) else f"{value:.3g}"
+
+
+def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
+    """Markdown lines: one row per shipped model, from its ``metadata.json``.
+
+    Raises:
+        ValueError: no ``metadata.json`` under ``models_dir``.
+    """
+    files = sorted(models_dir.glob("*/*/metadata.json"))
+    if not files:
+        raise ValueError(f"no metadata.json under {models_dir}")
+    lines = [
+        "| algo | trained on | steps | wall [min] | warm start | MSE x, y [m²], θ [rad²] "
+        "| episode steps | collided | min clearance [m] | command |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for path in files:
+        meta = json.loads(path.read_text())
+        args, final = meta["args"], meta["final_metrics"]
+        mse = ", ".join(_g(final[k]) for k in ("mse_x", "mse_y", "mse_theta"))
+        command = (
+            f"`python train.py --algo {args['algo']} --env {args['env']} --seed {args['seed']}`"
+        )
+        lines.append(
+            f"| {args['algo']} | `{args['env']}` | {meta['timesteps']} "
+            f"| {meta['wall_time_s'] / 60:.1f} | {meta['hyperparams'].get('init_from', '–')} "
+            f"| {mse} | {int(final['steps'])}{' (ended early)' if final['terminated'] else ''} "
+            f"| {'yes' if final['collided'] else 'no'} | {_g(final['min_clearance'])} "
+            f"| {command} |"
+        )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", default="docs/figures/learning_curves.png")
     parser.add_argument("--models-dir", default=str(MODELS_DIR))
+    parser.add_argument("--table", action="store_true", help="also print the models' table")
     args = parser.parse_args(argv)
+    if args.table:
+        print("\n".join(models_table(Path(args.models_dir))))
     files = plot_learning_curves(Path(args.out), Path(args.models_dir))
     print(f"wrote {args.out} from {len(files)} runs")
 
