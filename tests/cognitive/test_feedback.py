@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from baselines.cognitive import feedback as fb
+from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams, accelerations, inverse_dynamics
 
 
@@ -88,30 +90,98 @@ def test_literal_and_corrected_laws() -> None:
         fb.acceleration_command(*args, law="other")  # type: ignore[arg-type]
 
 
-def test_gain_gradient_matches_finite_differences() -> None:
+def test_lateral_damping_floor() -> None:
+    """k_theta >= 2 xi sqrt(k_y) before the cap: the lateral loop gets the poles' damping xi."""
+    plain = fb.GainDesign(damping=0.7, natural_frequency=1.0, dt=0.5, gain_max=(1e9, 1e9, 1e9))
+    damped = dataclasses.replace(plain, lateral_damping=True)
+    kx, ky, kth = fb.pole_placement_gains(0.18, 0.5, damped)
+    assert (kx, ky) == fb.pole_placement_gains(0.18, 0.5, plain)[:2]  # only k_theta moves
+    # k_x = k_theta* ≈ 2.0 of eq. 20 gives the lateral loop a damping of only 0.17 here.
+    assert kx / (2 * math.sqrt(ky)) == pytest.approx(0.17, abs=0.01)
+    assert kth == pytest.approx(2 * 0.7 * math.sqrt(ky))  # ≈ 8.15
+    # At 1 m/s k_y* ≈ 0.67 and k_x ≈ 1.18 > 1.4 sqrt(0.67) ≈ 1.15: the floor does not bind.
+    assert fb.pole_placement_gains(1.0, 0.0, damped) == fb.pole_placement_gains(1.0, 0.0, plain)
+    # The floor uses the capped k_y, and k_theta is capped after it.
+    capped_y = dataclasses.replace(damped, gain_max=(4.0, 10.0, 12.0))
+    _, ky, kth = fb.pole_placement_gains(0.18, 0.5, capped_y)
+    assert ky == 10.0 and kth == pytest.approx(1.4 * math.sqrt(10.0))
+    capped_theta = dataclasses.replace(damped, gain_max=(4.0, 60.0, 4.0))
+    assert fb.pole_placement_gains(0.18, 0.5, capped_theta)[2] == 4.0
+
+
+def test_step_ahead_acceleration_reaches_the_command_in_one_period() -> None:
+    assert fb.step_ahead_acceleration((0.2, 0.5), (0.1, -0.5), 0.5) == pytest.approx((0.2, 2.0))
+    # Held over Ts through the nominal inverse dynamics, it brings (v, omega) to the command.
+    robot, dt = RobotParams(), 0.5
+    command, velocity = (0.15, 0.3), (0.1, -0.1)
+    torque = fb.torque_command(fb.step_ahead_acceleration(command, velocity, dt), robot)
+    assert max(abs(t) for t in torque) < robot.torque_limit  # not clipped
+    *_, v, omega = dynamics.step(
+        (0.0, 0.0, 0.0, *velocity),
+        torque,
+        0.0,
+        robot,
+        dynamics.Disturbance.off(),
+        dynamics.Quadrature.make(dt),
+    )
+    assert (v, omega) == pytest.approx(command)
+
+
+def _law_acceleration(
+    law: fb.GradientLaw,
+    error: tuple[float, float, float],
+    velocity: tuple[float, float],
+    reference: tuple[float, float],
+    gains: tuple[float, float, float],
+    dt: float,
+) -> tuple[float, float]:
+    if law == "step-ahead":
+        command = fb.backstepping_command(error, *reference, gains)
+        return fb.step_ahead_acceleration(command, velocity, dt)
+    a_v, a_w, *_ = fb.acceleration_command(
+        error, velocity, reference, (0.01, -0.02), gains, dt, law
+    )
+    return a_v, a_w
+
+
+@pytest.mark.parametrize("law", ["corrected", "literal", "step-ahead"])
+def test_gain_gradient_matches_finite_differences(law: fb.GradientLaw) -> None:
     robot = RobotParams()
     jac = np.array([[0.5, 0.5], [0.1, -0.1], [-2.0, 2.0]])
     target = np.array([0.1, 0.05, 0.02])
-    error, v_ref, dt = (0.05, 0.03, 0.1), 0.2, 0.5
+    error, velocity, reference, dt = (0.05, 0.03, 0.1), (0.1, 0.0), (0.2, 0.3), 0.5
+
+    def prediction(gains: np.ndarray) -> np.ndarray:
+        accel = _law_acceleration(law, error, velocity, reference, tuple(gains), dt)
+        return jac @ np.array(inverse_dynamics(*accel, robot))
 
     def cost(gains: np.ndarray) -> float:
-        a_v, a_w, *_ = fb.acceleration_command(
-            error, (0.1, 0.0), (v_ref, 0.3), (0.0, 0.0), tuple(gains), dt
-        )
-        tau = np.array(inverse_dynamics(a_v, a_w, robot))
-        prediction = jac @ tau
-        return 0.5 * float(np.sum((target - prediction) ** 2))
+        return 0.5 * float(np.sum((target - prediction(gains)) ** 2))
 
     gains = np.array([1.0, 10.0, 2.0])
-    a_v, a_w, *_ = fb.acceleration_command(
-        error, (0.1, 0.0), (v_ref, 0.3), (0.0, 0.0), tuple(gains), dt
+    e_dot = fb.error_rate(error, *velocity, *reference)
+    grad = fb.gain_gradient(
+        error, e_dot, reference[0], target - prediction(gains), jac, robot, dt, law
     )
-    tau = np.array(inverse_dynamics(a_v, a_w, robot))
-    e_dot = fb.error_rate(error, 0.1, 0.0, v_ref, 0.3)
-    grad = fb.gain_gradient(error, e_dot, v_ref, target - jac @ tau, jac, robot, dt)
     h = 1e-6
     numeric = [
         (cost(gains + h * np.eye(3)[i]) - cost(gains - h * np.eye(3)[i])) / (2 * h)
         for i in range(3)
     ]
     np.testing.assert_allclose(grad, numeric, rtol=1e-4, atol=1e-12)
+
+
+def test_gain_gradient_default_is_the_corrected_law_and_rejects_other_names() -> None:
+    args = (
+        (0.05, 0.03, 0.1),
+        (0.0, 0.01, -0.3),
+        0.2,
+        np.array([0.1, 0.05, 0.02]),
+        np.ones((3, 2)),
+        RobotParams(),
+        0.5,
+    )
+    np.testing.assert_array_equal(fb.gain_gradient(*args), fb.gain_gradient(*args, "corrected"))
+    assert not np.allclose(fb.gain_gradient(*args, "literal"), fb.gain_gradient(*args))
+    with pytest.raises(ValueError, match="law must be"):
+        fb.gain_gradient(*args, "step_ahead")  # type: ignore[arg-type]

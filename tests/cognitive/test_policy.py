@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -9,15 +11,28 @@ import pytest
 import gym_cnc  # noqa: F401
 from baselines.policies import make_policy
 from gym_cnc.evaluation import metrics, rollout
+from gym_cnc.geometry import rectangle
 
-# Measured at seed 0 (env reference): cognitive LemniscateObstacle (0.0002, 0.0023, 0.0435),
-# SquareObstacle (0.0012, 0.0027, 0.0680); backstepping Lemniscate (0.0002, 0.0013, 0.0025),
-# Square (0.0007, 0.0013, 0.0126). Floors are about 3-5x these.
+# MSE (x, y, theta) against the env's reference, measured with the seeds below (reset seed 0,
+# PSO seed 0): cognitive Lemniscate (0.00007, 0.00121, 0.00236), Square (0.00017, 0.00056,
+# 0.01799), LemniscateObstacle (0.00087, 0.00952, 0.00765), SquareObstacle (0.00101, 0.00625,
+# 0.01374) — with an obstacle mostly the planned detour's own distance from the path;
+# backstepping Lemniscate (0.00016, 0.00128, 0.00250), Square (0.00069, 0.00130, 0.01259).
+# PSO seeds 1-4 moved the obstacle rows by under 15 %. Floors are about 3x these.
 FLOORS = {
-    ("cognitive", "gym_cnc/LemniscateObstacle-v0"): (0.002, 0.01, 0.15),
-    ("cognitive", "gym_cnc/SquareObstacle-v0"): (0.005, 0.01, 0.2),
-    ("backstepping", "gym_cnc/Lemniscate-v0"): (0.002, 0.005, 0.01),
-    ("backstepping", "gym_cnc/Square-v0"): (0.003, 0.005, 0.05),
+    ("cognitive", "gym_cnc/Lemniscate-v0"): (0.0003, 0.004, 0.008),
+    ("cognitive", "gym_cnc/Square-v0"): (0.0005, 0.002, 0.05),
+    ("cognitive", "gym_cnc/LemniscateObstacle-v0"): (0.003, 0.03, 0.025),
+    ("cognitive", "gym_cnc/SquareObstacle-v0"): (0.003, 0.02, 0.04),
+    ("backstepping", "gym_cnc/Lemniscate-v0"): (0.0005, 0.004, 0.008),
+    ("backstepping", "gym_cnc/Square-v0"): (0.002, 0.004, 0.04),
+}
+# Against the re-planned reference the cognitive policy follows, and the least clearance [m]:
+# LemniscateObstacle (0.00018, 0.00019, 0.00195), 0.147 m; SquareObstacle (0.00015, 0.00018,
+# 0.01180), 0.036 m. Floors about 3x the MSE and a third of the clearance.
+REPLANNED_FLOORS = {
+    ("cognitive", "gym_cnc/LemniscateObstacle-v0"): ((0.0006, 0.0006, 0.006), 0.05),
+    ("cognitive", "gym_cnc/SquareObstacle-v0"): ((0.0005, 0.0006, 0.035), 0.012),
 }
 
 
@@ -25,11 +40,16 @@ FLOORS = {
 def test_performance_floor(name: str, env_id: str) -> None:
     env = gym.make(env_id)
     policy = make_policy(name, env)
-    m = metrics(rollout(env, policy, seed=0), getattr(policy, "reference", None))
+    episode = rollout(env, policy, seed=0)
+    m = metrics(episode, policy.reference)  # the reference it followed (re-planned or not)
     assert m["collided"] == 0.0
     assert m["truncated"] == 1.0  # ran to the end of the reference
     fx, fy, ft = FLOORS[(name, env_id)]
     assert m["mse_x"] < fx and m["mse_y"] < fy and m["mse_theta"] < ft, m
+    if (name, env_id) in REPLANNED_FLOORS:
+        (rx, ry, rt), clearance = REPLANNED_FLOORS[(name, env_id)]
+        assert m["replanned_mse_x"] < rx and m["replanned_mse_y"] < ry, m
+        assert m["replanned_mse_theta"] < rt and m["min_clearance"] > clearance, m
     assert m["median_compute_s"] < 2e-3
 
 
@@ -39,6 +59,73 @@ def test_cognitive_replans_around_obstacle() -> None:
     m = metrics(rollout(env, policy, seed=0), policy.reference)
     assert policy.reference is not env.unwrapped.task.reference  # type: ignore[attr-defined]
     assert m["replanned_mse_y"] < m["mse_y"]  # it follows the detour, not the original
+
+
+def test_literal_law_cannot_take_the_square_detour() -> None:
+    """Eq. 13 as printed (NOTES.md §4) cannot remove the robot's initial command offset: it
+    drives on along y = -0.1 while the detour, planned from the robot's pose, bends down to
+    pass below the box, and it hits the box's lower edge (y = -0.05) before reaching it."""
+    env = gym.make("gym_cnc/SquareObstacle-v0")
+    policy = make_policy("cognitive-literal", env)
+    episode = rollout(env, policy, seed=0)
+    assert episode.terminated and episode.collided[-1]
+    steps = episode.steps
+    assert np.all(policy.reference.y[1:steps] < -0.12)  # the plan: below the inflated box
+    np.testing.assert_allclose(episode.pose[:, 1], -0.1, atol=0.01)  # the robot: straight on
+    # The corrected law on the same plan follows it round.
+    env = gym.make("gym_cnc/SquareObstacle-v0")
+    corrected = make_policy("cognitive", env)
+    episode = rollout(env, corrected, seed=0)
+    np.testing.assert_allclose(corrected.reference.y[:steps], policy.reference.y[:steps])
+    assert episode.truncated and not np.any(episode.collided)
+
+
+# A straight line along +x, sample k at x = 0.0625 k (21 samples), with a 0.2 m box on its end
+# (inflated by 0.10 m, samples 17..20 are inside: it stops at sample 16, x = 1.0) or on its
+# first sample, the robot starting 0.3 m to the side (samples 0..3 inside: it holds its pose).
+LINE = {"type": "waypoints", "points": [[0.0, 0.0, 0.0], [10.0, 1.25, 0.0]]}
+BLOCKED: dict[str, tuple[dict[str, Any], str, int, tuple[float, float]]] = {
+    "end": (
+        {"obstacles": [rectangle((1.25, 0.0), (0.2, 0.2))]},
+        "last reference sample is inside an obstacle",
+        16,
+        (1.0, 0.0),
+    ),
+    "first": (
+        {"obstacles": [rectangle((0.0, 0.0), (0.2, 0.2))], "initial_pose": (0.0, -0.3, 0.0)},
+        "first reference sample is inside an obstacle",
+        0,
+        (0.0, -0.3),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BLOCKED))
+def test_unavoidable_obstacle_falls_back_to_stopping_short(case: str) -> None:
+    options, reason, sample, held = BLOCKED[case]
+    env = gym.make("gym_cnc/Tracking-v0", trajectory=LINE, **options)
+    policy = make_policy("cognitive", env)
+    env.reset(seed=0)
+    with pytest.warns(RuntimeWarning, match=f"re-planning failed \\(.*{reason}"):
+        policy.reset()
+    assert policy.fallback_sample == sample
+    assert not policy.replan_result.ok
+    reference = policy.reference
+    original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+    assert reference.num_samples == original.num_samples
+    np.testing.assert_array_equal(reference.x[:sample], original.x[:sample])
+    np.testing.assert_array_equal(reference.x[sample:], held[0])
+    np.testing.assert_array_equal(reference.y[sample:], held[1])
+    np.testing.assert_array_equal(reference.v[sample + 1 :], 0.0)  # held still
+    np.testing.assert_array_equal(reference.omega[sample + 1 :], 0.0)
+
+    with pytest.warns(RuntimeWarning, match=reason):
+        episode = rollout(env, policy, seed=0)
+    m = metrics(episode, policy.reference)
+    assert m["collided"] == 0.0 and m["truncated"] == 1.0  # the whole run, no contact
+    # At the held point the footprint is 0.09 m (end) or 0.14 m (first) from the box.
+    assert m["min_clearance"] > 0.05
+    np.testing.assert_allclose(episode.pose[-1, :2], held, atol=0.02)
 
 
 def test_unknown_name_lists_valid_ones() -> None:
