@@ -11,7 +11,9 @@ defaults key by key. Two kinds of key are allowed:
   arguments of ``gym.make`` for the *training* copies only, e.g. ``terminate_on_collision:
   false``; evaluation always uses the registered env unchanged), and ``init_from`` (warm start:
   a registered id, whose shipped model of the same algorithm is loaded, or a ``train.py`` run
-  directory; training then continues from its weights and observation statistics);
+  directory; training then continues from its weights and observation statistics), and
+  ``keep`` (``last``, the default: ship the model as training ends; ``best``: the one of the
+  evaluation during training with the best score, :func:`baselines.rl.training.eval_score`);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -38,6 +40,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "action_noise_std": (int, float),
     "env_kwargs": dict,
     "init_from": str,
+    "keep": str,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

@@ -58,7 +58,9 @@ _RUN_DEFAULTS: dict[str, Any] = {
     "eval_freq": 10_000,
     "eval_episodes": 1,
     "checkpoint_freq": 50_000,
+    "keep": "last",
 }
+BEST_MODEL_FILE = "best_model.zip"
 
 
 @dataclasses.dataclass
@@ -198,6 +200,16 @@ def init_source(algo: str, init_from: str) -> Path:
     return folder
 
 
+def eval_score(scores: dict[str, float]) -> tuple[bool, float]:
+    """Rank of an evaluation for ``keep: best`` (lower is better).
+
+    An evaluation in which any episode collided or ended early ranks below every one without;
+    then the sum of the three MSE components of eq. 41 (m² + m² + rad²).
+    """
+    failed = scores["collided"] > 0 or scores["terminated"] > 0
+    return failed, scores["mse_x"] + scores["mse_y"] + scores["mse_theta"]
+
+
 def _make_callback(
     run_dir: Path, venv: Any, eval_env: gym.Env[Any, Any], run: dict[str, Any], start: float
 ) -> Any:
@@ -212,6 +224,8 @@ def _make_callback(
             self.next_eval = 0
             self.next_checkpoint = run["checkpoint_freq"]
             self.csv_path = run_dir / "evaluations.csv"
+            self.best: tuple[bool, float] | None = None
+            self.best_step: int | None = None
 
         def _on_training_start(self) -> None:
             self.next_eval = self.num_timesteps + run["eval_freq"]
@@ -238,6 +252,11 @@ def _make_callback(
             with open(self.csv_path, "a", newline="") as f:
                 row = [self.num_timesteps, round(time.perf_counter() - start, 1), ep_return]
                 csv.writer(f).writerow(row + [scores[k] for k in EVAL_KEYS])
+            score = eval_score(scores)
+            if self.best is None or score < self.best:
+                self.best, self.best_step = score, self.num_timesteps
+                self.model.save(run_dir / BEST_MODEL_FILE)
+                _save_norm(venv, run_dir / f"best_{NORM_FILE}")
 
         def checkpoint(self) -> None:
             folder = run_dir / "checkpoints"
@@ -314,6 +333,8 @@ def main(args: Args) -> dict[str, Any]:
         run["timesteps"] = args.timesteps
     if args.n_envs is not None:
         run["n_envs"] = args.n_envs
+    if run["keep"] not in ("last", "best"):
+        raise ValueError(f"keep must be 'last' or 'best', got {run['keep']!r}")
     run_dir = Path(args.run_dir or f"runs/{args.algo}-{env_name(args.env)}-s{args.seed}")
     if args.resume is None and (run_dir / MODEL_FILE).exists() and not args.overwrite:
         raise ValueError(f"{run_dir} already holds a model; pass --overwrite or --run-dir")
@@ -403,6 +424,12 @@ def main(args: Args) -> dict[str, Any]:
             tb_log_name="run",
         )
     wall = time.perf_counter() - start
+    trained = int(model.num_timesteps)
+    selected = trained
+    if run["keep"] == "best" and callback.best_step is not None:
+        selected = callback.best_step
+        model = cls.load(run_dir / BEST_MODEL_FILE, env=venv, device="cpu")
+        _load_norm(venv, run_dir / f"best_{NORM_FILE}")
 
     model.save(run_dir / MODEL_FILE)
     _save_norm(venv, run_dir / NORM_FILE)
@@ -413,7 +440,8 @@ def main(args: Args) -> dict[str, Any]:
         "hyperparams": settings,
         "run": run,
         "seed": args.seed,
-        "timesteps": int(model.num_timesteps),
+        "timesteps": trained,
+        "selected_timesteps": selected,
         "versions": _versions(),
         "git_commit": _git_commit(),
         "wall_time_s": round(wall, 1),
