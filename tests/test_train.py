@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import subprocess
@@ -317,3 +318,31 @@ def test_models_table_reads_the_metadata(tmp_path: Path) -> None:
     assert "`python train.py --algo ppo --env gym_cnc/Square-v0 --seed 0`" in lines[2]
     with pytest.raises(ValueError, match=r"no metadata\.json"):
         models_table(tmp_path / "empty")
+
+
+def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
+    from baselines.rl.training import eval_score
+
+    path = tmp_path / "best.yaml"
+    path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: best"))
+    run_dir = tmp_path / "run"
+    args = Args(
+        algo="sac",
+        env="gym_cnc/Square-v0",
+        hyperparams=str(path),
+        run_dir=str(run_dir),
+        progress=False,
+    )
+    meta = main(args)
+    rows = list(csv.DictReader((run_dir / "evaluations.csv").open()))
+    scores = [eval_score({k: float(v) for k, v in r.items()}) for r in rows]
+    best = rows[scores.index(min(scores))]
+    assert meta["selected_timesteps"] == int(best["timesteps"]) and meta["timesteps"] == 256
+    for key in ("mse_x", "mse_y", "mse_theta"):  # the shipped model is the evaluated one
+        assert meta["final_metrics"][key] == pytest.approx(float(best[key]), rel=1e-9)
+    assert eval_score(
+        {"collided": 1.0, "terminated": 1.0, "mse_x": 0, "mse_y": 0, "mse_theta": 0}
+    ) > (eval_score({"collided": 0.0, "terminated": 0.0, "mse_x": 9, "mse_y": 9, "mse_theta": 9}))
+    path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: first"))
+    with pytest.raises(ValueError, match="keep must be 'last' or 'best', got 'first'"):
+        main(dataclasses.replace(args, overwrite=True))

@@ -50,7 +50,14 @@ from baselines.rl.policy import (
 from gym_cnc.evaluation import metrics, rollout
 from gym_cnc.registration import ENV_IDS
 
-EVAL_KEYS: tuple[str, ...] = ("mse_x", "mse_y", "mse_theta", "collided", "min_clearance")
+EVAL_KEYS: tuple[str, ...] = (
+    "mse_x",
+    "mse_y",
+    "mse_theta",
+    "collided",
+    "min_clearance",
+    "terminated",
+)
 _RUN_DEFAULTS: dict[str, Any] = {
     "timesteps": 100_000,
     "n_envs": 1,
