@@ -320,8 +320,8 @@ class PlannerParams:
 
     Attributes:
         inflate: margin the obstacles are grown by [m]: the robot's footprint radius (0.06 m)
-            plus 0.04 m for the tracking error (NOTES.md §5); with 0.02 m the robot passed the
-            square's obstacle 3 mm away.
+            plus 0.04 m for the tracking error (NOTES.md §5); with 0.02 m the robot passes the
+            square's obstacle 15 mm away (seed 0), with 0.04 m 36 mm.
         p: steepness of the obstacle model, eq. 29 [m].
         v_max: V_Imax of eq. 37 [m/s]; 0.3 m/s is a little above the lemniscate's fastest
             reference speed (0.268 m/s).

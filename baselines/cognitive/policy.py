@@ -68,8 +68,8 @@ def default_design(dt: float) -> GainDesign:
     """The tuned pole placement: xi = 0.7, omega_n = 0.8 rad/s, k_y <= 60, lateral damping.
 
     Chosen on the four paper scenarios, seeds 0–4 (docs/controller.md): omega_n = 0.8 and 1.0
-    give nearly the same tracking; caps on k_y of 15 and 30 let the robot drift up to 2 cm
-    further towards the square's obstacle (less clearance); k_x <= 4 never binds (eq. 20 gives
+    give nearly the same tracking; caps on k_y of 15 and 30 leave 10 mm and 27 mm of clearance
+    to the square's obstacle (seed 0) against 36 mm with 60; k_x <= 4 never binds (eq. 20 gives
     about 1.6–1.7 at these speeds); k_theta <= 12 lets the lateral damping floor
     2 xi sqrt(k_y) reach 10.8 at k_y = 60.
     """
