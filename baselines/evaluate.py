@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import gym_cnc  # noqa: F401  (registers the ids)
+from baselines.cognitive.policy import CognitivePolicy
 from baselines.policies import POLICIES, make_policy
 from baselines.rl.hyperparams import ALGOS
 from gym_cnc.evaluation import Episode, metrics, rollout
@@ -34,7 +35,8 @@ class Args:
     env: str = "gym_cnc/LemniscateObstacle-v0"
     """Registered environment id."""
     episodes: int = 1
-    """Number of episodes (reset seeds seed, seed + 1, ...)."""
+    """Number of episodes (reset seeds seed, seed + 1, ...; the cognitive policies' PSO seed
+    follows the reset seed, so episodes of a deterministic scenario differ by the plan)."""
     seed: int = 0
     """First reset seed; also the policy's seed where it takes one."""
     json: str | None = None
@@ -110,6 +112,8 @@ def main(args: Args) -> dict[str, Any]:
     policy = make_policy(args.policy, env, **options)
     per_episode: list[dict[str, float]] = []
     for i in range(args.episodes):
+        if isinstance(policy, CognitivePolicy):
+            policy.seed = args.seed + i  # as in the comparison: episode i's PSO seed is seed + i
         episode = rollout(env, policy, seed=args.seed + i)
         replanned = getattr(policy, "reference", None)
         if replanned is env.unwrapped.task.reference:  # type: ignore[attr-defined]

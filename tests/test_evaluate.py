@@ -85,3 +85,12 @@ def test_evaluate_writes_json_and_csv(tmp_path: Path) -> None:
 def test_evaluate_unknown_policy() -> None:
     with pytest.raises(ValueError, match="valid names"):
         main(Args(policy="nope"))
+
+
+def test_episodes_of_the_cognitive_policy_follow_the_seed() -> None:
+    """Episode i uses PSO seed seed + i, as the comparison does: a 2-episode run = 2 runs."""
+    both = main(Args(policy="cognitive", env="gym_cnc/SquareObstacle-v0", episodes=2, seed=3))
+    for i, seed in enumerate((3, 4)):
+        one = main(Args(policy="cognitive", env="gym_cnc/SquareObstacle-v0", episodes=1, seed=seed))
+        assert both["episodes"][i]["replanned_mse_y"] == one["episodes"][0]["replanned_mse_y"]
+    assert both["episodes"][0]["replanned_mse_y"] != both["episodes"][1]["replanned_mse_y"]
