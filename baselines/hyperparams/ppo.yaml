@@ -39,10 +39,8 @@ default:
 # about 1 m from the path (MSE x 1.3 m²). Starting from a tracker, it only has to learn the
 # detour. The model of the plain id must be trained and shipped first.
 #
-# Fine-tuning is unstable: TD3's first warm-started LemniscateObstacle-v0 run evaluated at
-# MSE 0.013, 0.012 m² without collision after 5 k steps, then lost the path (MSE x 1.9 m²) by
-# 10 k. So the model shipped is the best evaluation of the run (keep: best; a collision or an
-# early end ranks below any clean run, then the MSE sum).
+# Fine-tuning drifts (see sac.yaml), so the model shipped is the best evaluation of the run
+# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0

@@ -36,24 +36,31 @@ default:
 # about 1 m from the path (MSE x 1.3 m²). Starting from a tracker, it only has to learn the
 # detour. The model of the plain id must be trained and shipped first.
 #
-# Fine-tuning is unstable: TD3's first warm-started LemniscateObstacle-v0 run evaluated at
-# MSE 0.013, 0.012 m² without collision after 5 k steps, then lost the path (MSE x 1.9 m²) by
-# 10 k. So the model shipped is the best evaluation of the run (keep: best; a collision or an
-# early end ranks below any clean run, then the MSE sum), the uniform-random warm-up that
-# SB3 runs before learning_starts is cut to one batch, and the learning rate is SB3's default.
+# Fine-tuning is unstable. With a fresh replay buffer of the tracker's own transitions the
+# critic soon over-fits them and the policy collapses: SAC on LemniscateObstacle-v0 (lr 1e-4,
+# the buffer pre-filled with 2 k steps of the warm-started policy) evaluated at MSE 0.0077,
+# 0.026 m², 0.017 rad², no collision, 10 cm clearance after 2 k steps and was 2 m off the path
+# by 3 k; SB3's uniform-random warm-up (learning_starts) instead drives the tracker off at
+# once. So: prefill 2 k steps of the policy's own actions, learn from the first step at
+# lr 1e-4, a short run (10 k steps) evaluated every 1 k, and ship the best evaluation
+# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0
-  learning_starts: 256
-  eval_freq: 2500
-  learning_rate: 3.0e-4
+  timesteps: 10000
+  eval_freq: 1000
+  prefill: 2000
+  learning_starts: 0
+  learning_rate: 1.0e-4
   keep: best
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Square-v0
-  learning_starts: 256
-  eval_freq: 2500
-  learning_rate: 3.0e-4
+  timesteps: 10000
+  eval_freq: 1000
+  prefill: 2000
+  learning_starts: 0
+  learning_rate: 1.0e-4
   keep: best
 
 # As in sac.yaml: more steps for the variety of RandomTracking-v0, 5 evaluation scenarios, and

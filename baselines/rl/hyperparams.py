@@ -13,7 +13,10 @@ defaults key by key. Two kinds of key are allowed:
   a registered id, whose shipped model of the same algorithm is loaded, or a ``train.py`` run
   directory; training then continues from its weights and observation statistics), and
   ``keep`` (``last``, the default: ship the model as training ends; ``best``: the one of the
-  evaluation during training with the best score, :func:`baselines.rl.training.eval_score`);
+  evaluation during training with the best score, :func:`baselines.rl.training.eval_score`),
+  and ``prefill`` (SAC/TD3 with ``init_from``: fill the replay buffer with this many steps of
+  the warm-started policy's own actions before learning, instead of SB3's uniform-random
+  warm-up of ``learning_starts`` steps);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -41,6 +44,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "env_kwargs": dict,
     "init_from": str,
     "keep": str,
+    "prefill": int,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

@@ -207,6 +207,29 @@ def init_source(algo: str, init_from: str) -> Path:
     return folder
 
 
+def prefill(model: Any, venv: Any, steps: int) -> None:
+    """Fill an off-policy model's replay buffer with ``steps`` steps of its own policy.
+
+    The policy's stochastic action (SAC) or its action plus the exploration noise (TD3), stored
+    as SB3 stores a collected transition (``OffPolicyAlgorithm._store_transition``: the
+    unnormalised observations, the terminal observation at an episode end). Used for a warm
+    start, so that the first gradient steps see the policy's own behaviour rather than SB3's
+    uniform-random warm-up, which drives a trained tracker off its path.
+    """
+    model._last_obs = venv.reset()
+    if getattr(model, "_vec_normalize_env", None) is not None:
+        model._last_original_obs = model._vec_normalize_env.get_original_obs()
+    low, high = venv.action_space.low, venv.action_space.high
+    for _ in range(steps):
+        action, _ = model.predict(model._last_obs, deterministic=False)
+        if model.action_noise is not None:
+            action = np.clip(action + model.action_noise(), low, high)
+        new_obs, rewards, dones, infos = venv.step(action)
+        model._store_transition(
+            model.replay_buffer, model.policy.scale_action(action), new_obs, rewards, dones, infos
+        )
+
+
 def eval_score(scores: dict[str, float]) -> tuple[bool, float]:
     """Rank of an evaluation for ``keep: best`` (lower is better).
 
@@ -402,6 +425,10 @@ def main(args: Args) -> dict[str, Any]:
             # their own scale rather than 10^4 times it.
             rms = venv.obs_rms
             rms.var = np.where(rms.var < 1e-6, 1.0, rms.var)
+        if run.get("prefill"):
+            if not hasattr(model, "replay_buffer"):
+                raise ValueError(f"prefill is for SAC and TD3, not {args.algo}")
+            prefill(model, venv, run["prefill"])
         differ = {k: v for k, v in wanted.items() if model.policy_kwargs.get(k) != v}
         if differ:
             raise ValueError(
