@@ -346,3 +346,34 @@ def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
     path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: first"))
     with pytest.raises(ValueError, match="keep must be 'last' or 'best', got 'first'"):
         main(dataclasses.replace(args, overwrite=True))
+
+
+def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:
+    from baselines.rl.training import make_vec_env, prefill
+
+    main(_args(tmp_path, "td3", "source"))
+    venv = make_vec_env("gym_cnc/Square-v0", 1, 0, True)
+    policy = SB3Policy(tmp_path / "source", algo="td3")
+    model = policy.model
+    model.set_env(venv)
+    model.replay_buffer.reset()
+    prefill(model, venv, 40)
+    assert model.replay_buffer.size() == 40
+    stored = model.replay_buffer.actions[:40, 0]
+    assert np.all(np.abs(stored) <= 1.0) and np.ptp(stored[:, 0]) > 0.0  # noisy, in bounds
+    main(_args(tmp_path, "ppo", "ppo_source"))
+    path = tmp_path / "ppo_prefill.yaml"
+    path.write_text(
+        TINY.format(extra=TINY_EXTRA["ppo"])
+        + f"  init_from: {tmp_path / 'ppo_source'}\n  prefill: 10\n"
+    )
+    with pytest.raises(ValueError, match="prefill is for SAC and TD3, not ppo"):
+        main(
+            Args(
+                algo="ppo",
+                env="gym_cnc/Square-v0",
+                hyperparams=str(path),
+                run_dir=str(tmp_path / "ppo_target"),
+                progress=False,
+            )
+        )
