@@ -7,7 +7,7 @@ against environment steps, one colour per algorithm. Collided evaluations are ma
 cross (their MSE covers only the steps before the collision).
 
 ``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
-models: steps, wall time, warm-start source, the final evaluation (reset seed 0) and the
+models: steps (and, with ``keep: best``, the step of the model kept), wall time, warm-start source, the final evaluation (reset seed 0) and the
 ``train.py`` command that reproduces it.
 """
 
@@ -101,8 +101,12 @@ def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
         command = (
             f"`python train.py --algo {args['algo']} --env {args['env']} --seed {args['seed']}`"
         )
+        selected = meta.get("selected_timesteps", meta["timesteps"])
+        steps = f"{meta['timesteps']}" + (
+            f" (kept {selected})" if selected != meta["timesteps"] else ""
+        )
         lines.append(
-            f"| {args['algo']} | `{args['env']}` | {meta['timesteps']} "
+            f"| {args['algo']} | `{args['env']}` | {steps} "
             f"| {meta['wall_time_s'] / 60:.1f} | {meta['hyperparams'].get('init_from', '–')} "
             f"| {mse} | {int(final['steps'])}{' (ended early)' if final['terminated'] else ''} "
             f"| {'yes' if final['collided'] else 'no'} | {_g(final['min_clearance'])} "
