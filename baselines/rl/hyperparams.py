@@ -84,7 +84,8 @@ def validate(algo: str, settings: dict[str, Any], source: str) -> None:
     Raises:
         ValueError: an unknown or reserved key, or a value of the wrong type.
     """
-    allowed = set(inspect.signature(algorithm_class(algo).__init__).parameters) - {"self"}
+    parameters = inspect.signature(algorithm_class(algo).__init__).parameters
+    allowed = {name for name in parameters if not name.startswith("_")} - {"self"}
     for key, value in settings.items():
         if key in RUN_KEYS:
             kind = RUN_KEYS[key]
