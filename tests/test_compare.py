@@ -263,3 +263,9 @@ def test_readme_without_markers_fails_before_running(tmp_path: Path) -> None:
     assert not out.exists()
     with pytest.raises(ValueError, match="no such file"):
         main(Args(policies=("backstepping",), out=str(out), readme=str(tmp_path / "nope.md")))
+
+
+def test_rounding_noise_in_the_spread_prints_as_zero() -> None:
+    row = {"seeds": 5, "a_mean": 0.0256, "a_std": 3.9e-18, "b_mean": 0.0256, "b_std": 3.9e-4}
+    assert report.fmt_mean_std(row, "a") == "0.0256 ± 0"
+    assert report.fmt_mean_std(row, "b") == "0.0256 ± 0.00039"

@@ -56,8 +56,10 @@ def fmt_mean_std(row: Row, key: str) -> str:
     """``mean ± std`` of ``key`` in ``row`` ("—" when absent)."""
     if f"{key}_mean" not in row:
         return "—"
-    mean = fmt(row[f"{key}_mean"])
-    return mean if row["seeds"] == 1 else f"{mean} ± {fmt(row[f'{key}_std'], 2)}"
+    mean, std = row[f"{key}_mean"], row[f"{key}_std"]
+    if std is not None and mean is not None and abs(std) <= 1e-12 * max(abs(mean), 1e-300):
+        std = 0.0  # equal values over the seeds: the std is rounding noise of the mean
+    return fmt(mean) if row["seeds"] == 1 else f"{fmt(mean)} ± {fmt(std, 2)}"
 
 
 def _count(rate: float, seeds: int) -> str:

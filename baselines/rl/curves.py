@@ -3,12 +3,12 @@
 Reads ``evaluations.csv`` of every model under ``baselines/models/<algo>/<EnvName>/`` (written by
 ``train.py`` during training: the deterministic policy's tracking MSE, eq. 41, on reset seed 0,
 every ``eval_freq`` steps) and draws one panel per env id: position MSE (x + y) and heading MSE
-against environment steps, one colour per algorithm. Collided evaluations are marked with a
-cross (their MSE covers only the steps before the collision).
+against environment steps, log-log, one colour per algorithm. Collided evaluations are marked
+with a cross (their MSE covers only the steps before the collision).
 
 ``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
-models: steps (and, with ``keep: best``, the step of the model kept), wall time, warm-start source, the final evaluation (reset seed 0) and the
-``train.py`` command that reproduces it.
+models: steps (and, with ``keep: best``, the step of the model kept), wall time, warm-start
+source, the final evaluation (reset seed 0) and the ``train.py`` command that reproduces it.
 """
 
 from __future__ import annotations
@@ -58,9 +58,9 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
             steps = curve["timesteps"]
             position = [x + y for x, y in zip(curve["mse_x"], curve["mse_y"], strict=True)]
             for ax, values in ((top, position), (bottom, curve["mse_theta"])):
-                ax.semilogy(steps, [max(v, 1e-6) for v in values], color=COLOURS[algo], label=algo)
+                ax.loglog(steps, [max(v, 1e-6) for v in values], color=COLOURS[algo], label=algo)
                 hits = [i for i, c in enumerate(curve["collided"]) if c > 0]
-                ax.semilogy(
+                ax.loglog(
                     [steps[i] for i in hits],
                     [max(values[i], 1e-6) for i in hits],
                     "x",
@@ -69,8 +69,9 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
         top.set_title(env, fontsize=9)
         top.set_ylabel("MSE x + y [m²]")
         bottom.set_ylabel("MSE θ [rad²]")
-        bottom.set_xlabel("environment steps")
+        bottom.set_xlabel("environment steps (log scale)")
         top.legend(fontsize=7)
+    out.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, out)
     plt.close(fig)
     return files
