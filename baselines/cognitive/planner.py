@@ -807,9 +807,11 @@ def stop_short(result: ReplanResult, origin: ArrayLike | None = None) -> tuple[R
     The reference is ``result.reference`` (the detours that worked are spliced in) up to the
     start sample of the first crossing that got no detour (the sample just before the path
     meets the inflated obstacle, so at least ``inflate`` minus the robot's radius from it), and
-    that sample repeated for the rest of the episode (v_r = omega_r = 0). If the reference's
-    first sample is already inside an obstacle, every sample is ``origin`` (the robot holds its
-    initial position), or the first sample when no origin is given.
+    that sample repeated for the rest of the episode (v_r = omega_r = 0); if every detour
+    worked but the spliced reference still meets an obstacle, up to the start of the first
+    such crossing. If the reference's first sample is already inside an obstacle, every sample
+    is ``origin`` (the robot holds its initial position), or the first sample when no origin is
+    given.
 
     Args:
         result: a :func:`replan` result.
@@ -819,13 +821,16 @@ def stop_short(result: ReplanResult, origin: ArrayLike | None = None) -> tuple[R
         (reference, sample): the fallback reference, same K and dt, and the sample it stops at
         (0 when it holds from the start); ``(result.reference, -1)`` when ``result.ok``.
     """
-    failed = [d for d in result.detours if not d.ok]
-    if result.ok or not failed:
+    if result.ok:
         return result.reference, -1
     ref = result.reference
+    starts = [d.crossing.start for d in result.detours if not d.ok]
+    if not starts:  # every detour worked, yet the spliced reference still meets an obstacle
+        left = find_crossing(np.stack([ref.x, ref.y], axis=1), result.nets)
+        starts = [c.start for c in left] or [-1]
     x, y = ref.x.copy(), ref.y.copy()
-    sample = max(min(d.crossing.start for d in failed), 0)
-    if min(d.crossing.start for d in failed) < 0:
+    sample = max(min(starts), 0)
+    if min(starts) < 0:
         if origin is not None:
             point = np.asarray(origin, dtype=np.float64).reshape(-1)[:2]
             x[:], y[:] = point[0], point[1]

@@ -465,3 +465,19 @@ def test_stop_short_holds_the_origin_when_the_first_sample_is_blocked() -> None:
     assert sample == 0
     np.testing.assert_array_equal(reference.x, 0.0)
     np.testing.assert_array_equal(reference.y, 0.0)
+
+
+def test_stop_short_when_the_spliced_reference_still_crosses() -> None:
+    """Every detour ok but the result not (a crossing left): stop before that crossing."""
+    path = waypoints(LINE)
+    planned = replan(path, [rectangle((0.6, 0.0), (0.2, 0.1))], rng=np.random.default_rng(0))
+    assert planned.ok
+    # The same plan judged against a second box it never saw, on the path at x = 1.0.
+    late = rectangle((1.0, 0.0), (0.1, 0.1))
+    nets = (*planned.nets, *replan(path, [late]).nets)
+    result = dataclasses.replace(planned, ok=False, reason="still crosses", nets=nets)
+    reference, sample = stop_short(result)
+    # Inflated by 0.10 m the late box starts at x = 0.85: samples 14.. are inside, crossing 13..
+    assert sample == 13
+    np.testing.assert_array_equal(reference.x[13:], reference.x[13])
+    np.testing.assert_array_equal(reference.v[14:], 0.0)
