@@ -13,6 +13,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 
 import gym_cnc
 from baselines import make_policy
@@ -277,7 +278,8 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
     main(_args(tmp_path, "sac", "source"))
     source = tmp_path / "source"
     path = tmp_path / "init.yaml"
-    # 64 steps, all before learning_starts: no gradient step, so the weights stay the source's.
+    # 64 steps, all before learning_starts: no gradient step, so the weights stay the source's
+    # but for those of the readings, which never varied on Square-v0 and start at zero.
     path.write_text(
         "default:\n  timesteps: 64\n  learning_starts: 64\n  eval_freq: 64\n"
         "  policy_kwargs: {net_arch: [8, 8]}\n"
@@ -293,11 +295,16 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
     )
     meta = main(args)
     assert meta["timesteps"] == 64
-    for a, b in zip(_params(source, "sac"), _params(target, "sac"), strict=True):
-        np.testing.assert_array_equal(a, b)
     with np.load(source / "obs_norm.npz") as src, np.load(target / "obs_norm.npz") as dst:
         assert np.all(src["var"][16:] < 1e-6)  # no obstacle on Square-v0: readings constant
         assert np.all(dst["var"][16:] > 0.01)  # unit variance, then SquareObstacle's readings
+        unseen = np.flatnonzero(src["var"] < 1e-6)  # the readings, and v_r (constant too)
+    assert set(range(16, 21)) <= set(unseen) and len(unseen) < 10
+    for a, b in zip(_params(source, "sac"), _params(target, "sac"), strict=True):
+        if a.ndim == 2 and a.shape[1] in (21, 23):  # a first layer: unseen entries weigh 0
+            np.testing.assert_array_equal(b[:, unseen], 0.0)
+            a, b = np.delete(a, unseen, axis=1), np.delete(b, unseen, axis=1)
+        np.testing.assert_array_equal(a, b)
     path.write_text(path.read_text().replace(str(source), str(tmp_path / "nothing")))
     with pytest.raises(ValueError, match=r"init_from .*: no model\.zip"):
         main(dataclasses.replace(args, overwrite=True))
@@ -377,3 +384,24 @@ def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:
                 progress=False,
             )
         )
+
+
+def test_zero_input_weights_silences_the_unseen_entries(tmp_path: Path) -> None:
+    from baselines.rl.training import zero_input_weights
+
+    main(_args(tmp_path, "sac", "source"))
+    policy = SB3Policy(tmp_path / "source", algo="sac").model.policy
+    obs = np.zeros((1, 21), dtype=np.float32)
+    before = policy.actor(torch.as_tensor(obs), deterministic=True).detach().numpy()
+    # Actor, two critics and their two targets: every layer that reads the observation.
+    assert zero_input_weights(policy, np.arange(16, 21), 21) == 5
+    assert all(float(torch.abs(m.weight[:, 16:21]).max()) == 0.0 for m in _first_layers(policy))
+    obs[0, 16:] = 5.0  # the silenced entries no longer change anything
+    after = policy.actor(torch.as_tensor(obs), deterministic=True).detach().numpy()
+    np.testing.assert_array_equal(before, after)
+
+
+def _first_layers(policy: Any) -> list[Any]:
+    return [
+        m for m in policy.modules() if isinstance(m, torch.nn.Linear) and m.in_features in (21, 23)
+    ]

@@ -230,6 +230,28 @@ def prefill(model: Any, venv: Any, steps: int) -> None:
         )
 
 
+def zero_input_weights(policy: Any, columns: np.ndarray, obs_dim: int) -> int:
+    """Zero the weights from observation entries ``columns`` in every first layer of ``policy``.
+
+    A first layer is an ``nn.Linear`` fed the observation (``in_features == obs_dim``: actors,
+    PPO's value net) or the observation then the action (``obs_dim + action dim``: SB3's
+    critics, which concatenate in that order). Returns how many layers were changed.
+    """
+    import torch
+
+    act_dim = int(np.prod(policy.action_space.shape))
+    changed = 0
+    with torch.no_grad():
+        for module in policy.modules():
+            if isinstance(module, torch.nn.Linear) and module.in_features in (
+                obs_dim,
+                obs_dim + act_dim,
+            ):
+                module.weight[:, torch.as_tensor(columns, dtype=torch.long)] = 0.0
+                changed += 1
+    return changed
+
+
 def eval_score(scores: dict[str, float]) -> tuple[bool, float]:
     """Rank of an evaluation for ``keep: best`` (lower is better).
 
@@ -422,9 +444,12 @@ def main(args: Args) -> dict[str, Any]:
         if hasattr(venv, "obs_rms"):
             # Entries that never varied in the source env (the range readings of a path without
             # obstacles: variance ~1e-9) get unit variance, so that they enter the network at
-            # their own scale rather than 10^4 times it.
+            # their own scale rather than 10^4 times it, and zero weights in every first layer,
+            # so that the warm-started networks start as the source's and learn to use them.
             rms = venv.obs_rms
+            unseen = np.flatnonzero(rms.var < 1e-6)
             rms.var = np.where(rms.var < 1e-6, 1.0, rms.var)
+            zero_input_weights(model.policy, unseen, int(rms.mean.shape[0]))
         if run.get("prefill"):
             if not hasattr(model, "replay_buffer"):
                 raise ValueError(f"prefill is for SAC and TD3, not {args.algo}")
