@@ -395,7 +395,9 @@ def test_zero_input_weights_silences_the_unseen_entries(tmp_path: Path) -> None:
     before = policy.actor(torch.as_tensor(obs), deterministic=True).detach().numpy()
     # Actor, two critics and their two targets: every layer that reads the observation.
     assert zero_input_weights(policy, np.arange(16, 21), 21) == 5
-    assert all(float(torch.abs(m.weight[:, 16:21]).max()) == 0.0 for m in _first_layers(policy))
+    assert all(
+        float(torch.abs(m.weight.detach()[:, 16:21]).max()) == 0.0 for m in _first_layers(policy)
+    )
     obs[0, 16:] = 5.0  # the silenced entries no longer change anything
     after = policy.actor(torch.as_tensor(obs), deterministic=True).detach().numpy()
     np.testing.assert_array_equal(before, after)
