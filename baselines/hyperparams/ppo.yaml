@@ -41,10 +41,15 @@ default:
 #
 # Fine-tuning drifts (see sac.yaml), so the model shipped is the best evaluation of the run
 # (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
+# zero_unseen (the readings, which never varied on the path without the obstacle, start with
+# zero weights, so that the network starts as the tracker it was) is set where, without it,
+# not one evaluation of the run was collision-free: PPO on LemniscateObstacle-v0 (every
+# evaluation of its first run, 1 M steps, collided).
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0
   keep: best
+  zero_unseen: true
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Square-v0

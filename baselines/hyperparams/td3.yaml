@@ -44,6 +44,10 @@ default:
 # once. So: prefill 2 k steps of the policy's own actions, learn from the first step at
 # lr 1e-4, a short run (10 k steps) evaluated every 1 k, and ship the best evaluation
 # (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
+# zero_unseen (the readings, which never varied on the path without the obstacle, start with
+# zero weights, so that the network starts as the tracker it was) is set where, without it,
+# not one evaluation of the run was collision-free: TD3 on SquareObstacle-v0, whose obstacle is in
+# the readings from the first step (0.3 m ahead of the start).
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0
@@ -62,6 +66,7 @@ gym_cnc/SquareObstacle-v0:
   learning_starts: 0
   learning_rate: 1.0e-4
   keep: best
+  zero_unseen: true
 
 # As in sac.yaml: more steps for the variety of RandomTracking-v0, 5 evaluation scenarios, and
 # no collision termination in the training copies.

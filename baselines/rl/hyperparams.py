@@ -16,7 +16,8 @@ defaults key by key. Two kinds of key are allowed:
   evaluation during training with the best score, :func:`baselines.rl.training.eval_score`),
   and ``prefill`` (SAC/TD3 with ``init_from``: fill the replay buffer with this many steps of
   the warm-started policy's own actions before learning, instead of SB3's uniform-random
-  warm-up of ``learning_starts`` steps);
+  warm-up of ``learning_starts`` steps), and ``zero_unseen`` (with ``init_from``: the
+  observation entries that never varied in the source env start with zero weights);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -45,6 +46,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "init_from": str,
     "keep": str,
     "prefill": int,
+    "zero_unseen": bool,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

@@ -444,12 +444,14 @@ def main(args: Args) -> dict[str, Any]:
         if hasattr(venv, "obs_rms"):
             # Entries that never varied in the source env (the range readings of a path without
             # obstacles: variance ~1e-9) get unit variance, so that they enter the network at
-            # their own scale rather than 10^4 times it, and zero weights in every first layer,
-            # so that the warm-started networks start as the source's and learn to use them.
+            # their own scale rather than 10^4 times it; with zero_unseen, also zero weights in
+            # every first layer, so that the networks start as the source's and learn to use
+            # them.
             rms = venv.obs_rms
             unseen = np.flatnonzero(rms.var < 1e-6)
             rms.var = np.where(rms.var < 1e-6, 1.0, rms.var)
-            zero_input_weights(model.policy, unseen, int(rms.mean.shape[0]))
+            if run.get("zero_unseen"):
+                zero_input_weights(model.policy, unseen, int(rms.mean.shape[0]))
         if run.get("prefill"):
             if not hasattr(model, "replay_buffer"):
                 raise ValueError(f"prefill is for SAC and TD3, not {args.algo}")
