@@ -284,6 +284,7 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
         "default:\n  timesteps: 64\n  learning_starts: 64\n  eval_freq: 64\n"
         "  policy_kwargs: {net_arch: [8, 8]}\n"
         f"  init_from: {source}\n  env_kwargs: {{terminate_on_collision: false}}\n"
+        "  zero_unseen: true\n"
     )
     target = tmp_path / "target"
     args = Args(
