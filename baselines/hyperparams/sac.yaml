@@ -30,12 +30,16 @@ default:
 # A new reference, start offset and obstacles every episode: more steps (~14 min) for the
 # variety, and the mean over 5 evaluation scenarios (reset seeds 0-4) rather than one. It has
 # obstacles, so it trains without collision termination too (see below).
+# The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
+# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations on the 5
+# training scenarios (reset seeds 0-4, none of them a comparison scenario) is shipped.
 gym_cnc/RandomTracking-v0:
-  timesteps: 150000
+  timesteps: 300000
   eval_freq: 10000
   eval_episodes: 5
-  checkpoint_freq: 50000
+  checkpoint_freq: 100000
   env_kwargs: {terminate_on_collision: false}
+  keep: best
 
 # The obstacle ids: train without ending the episode on contact (the collision term, -10 per
 # step in contact, still applies), so that a collision is a cost to reduce by steering around

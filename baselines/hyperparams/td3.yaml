@@ -70,9 +70,13 @@ gym_cnc/SquareObstacle-v0:
 
 # As in sac.yaml: more steps for the variety of RandomTracking-v0, 5 evaluation scenarios, and
 # no collision termination in the training copies.
+# The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
+# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations on the 5
+# training scenarios (reset seeds 0-4, none of them a comparison scenario) is shipped.
 gym_cnc/RandomTracking-v0:
-  timesteps: 150000
+  timesteps: 300000
   eval_freq: 10000
   eval_episodes: 5
-  checkpoint_freq: 50000
+  checkpoint_freq: 100000
   env_kwargs: {terminate_on_collision: false}
+  keep: best
