@@ -27,7 +27,7 @@ default:
   policy_kwargs:
     net_arch: [64, 64]
 
-# A new reference, start offset and obstacles every episode: more steps (~14 min) for the
+# A new reference, start offset and obstacles every episode: more steps (~25 min) for the
 # variety, and the mean over 5 evaluation scenarios (reset seeds 0-4) rather than one. It has
 # obstacles, so it trains without collision termination too (see below).
 # The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
