@@ -43,11 +43,19 @@ def _tiny(tmp_path: Path, algo: str) -> str:
     return str(path)
 
 
-def _args(tmp_path: Path, algo: str, name: str, **kw: object) -> Args:
+def _args(
+    tmp_path: Path,
+    algo: str,
+    name: str,
+    hyperparams: Path | None = None,
+    env: str = "gym_cnc/Square-v0",
+    **kw: object,
+) -> Args:
+    """A quiet run into ``tmp_path / name``, with the tiny settings unless ``hyperparams``."""
     return Args(
         algo=algo,
-        env="gym_cnc/Square-v0",
-        hyperparams=_tiny(tmp_path, algo),
+        env=env,
+        hyperparams=str(hyperparams) if hyperparams is not None else _tiny(tmp_path, algo),
         run_dir=str(tmp_path / name),
         progress=False,
         **kw,  # type: ignore[arg-type]
@@ -287,13 +295,7 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
         "  zero_unseen: true\n"
     )
     target = tmp_path / "target"
-    args = Args(
-        algo="sac",
-        env="gym_cnc/SquareObstacle-v0",
-        hyperparams=str(path),
-        run_dir=str(target),
-        progress=False,
-    )
+    args = _args(tmp_path, "sac", "target", path, env="gym_cnc/SquareObstacle-v0")
     meta = main(args)
     assert meta["timesteps"] == 64
     with np.load(source / "obs_norm.npz") as src, np.load(target / "obs_norm.npz") as dst:
@@ -334,13 +336,7 @@ def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
     path = tmp_path / "best.yaml"
     path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: best"))
     run_dir = tmp_path / "run"
-    args = Args(
-        algo="sac",
-        env="gym_cnc/Square-v0",
-        hyperparams=str(path),
-        run_dir=str(run_dir),
-        progress=False,
-    )
+    args = _args(tmp_path, "sac", "run", path)
     meta = main(args)
     rows = list(csv.DictReader((run_dir / "evaluations.csv").open()))
     scores = [eval_score({k: float(v) for k, v in r.items()}) for r in rows]
@@ -376,15 +372,7 @@ def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:
         + f"  init_from: {tmp_path / 'ppo_source'}\n  prefill: 10\n"
     )
     with pytest.raises(ValueError, match="prefill is for SAC and TD3, not ppo"):
-        main(
-            Args(
-                algo="ppo",
-                env="gym_cnc/Square-v0",
-                hyperparams=str(path),
-                run_dir=str(tmp_path / "ppo_target"),
-                progress=False,
-            )
-        )
+        main(_args(tmp_path, "ppo", "ppo_target", path))
 
 
 def test_zero_input_weights_silences_the_unseen_entries(tmp_path: Path) -> None:

@@ -252,6 +252,63 @@ def zero_input_weights(policy: Any, columns: np.ndarray, obs_dim: int) -> int:
     return changed
 
 
+def warm_start(
+    cls: Any,
+    algo: str,
+    run: dict[str, Any],
+    algo_kwargs: dict[str, Any],
+    venv: Any,
+    tb_dir: str | None,
+    seed: int,
+) -> Any:
+    """The model ``run["init_from"]`` names, set up to continue on ``venv`` (``init_from``).
+
+    It keeps the source's weights, optimiser states and (SAC) entropy coefficient, and takes this
+    run's hyperparameters and seed and an empty replay buffer (pre-filled with ``prefill``
+    steps of its own policy if asked). The source's observation statistics, weighted as the
+    steps it was trained on, go on updating with this env's observations; entries that never
+    varied in the source env (the range readings of a path without obstacles: variance ~1e-9)
+    get unit variance, so that they enter the network at their own scale rather than 10^4
+    times it, and with ``zero_unseen`` zero weights in every first layer, so that the networks
+    start as the source's and learn to use them.
+
+    Raises:
+        ValueError: no such source, a network other than the one this run asks for, or
+            ``prefill`` for PPO.
+    """
+    source = init_source(algo, run["init_from"])
+    wanted = algo_kwargs.pop("policy_kwargs", None) or {}
+    model = cls.load(
+        source / MODEL_FILE,
+        env=venv,
+        device="cpu",
+        tensorboard_log=tb_dir,
+        seed=seed,
+        verbose=0,
+        **algo_kwargs,
+    )
+    differ = {k: v for k, v in wanted.items() if model.policy_kwargs.get(k) != v}
+    if differ:
+        raise ValueError(
+            f"init_from {run['init_from']!r}: its network has policy_kwargs"
+            f" {model.policy_kwargs}, this run asks for {differ}"
+        )
+    if run.get("prefill") and not hasattr(model, "replay_buffer"):
+        raise ValueError(f"prefill is for SAC and TD3, not {algo}")
+    meta = source / METADATA_FILE
+    steps = json.loads(meta.read_text()).get("timesteps") if meta.is_file() else None
+    _load_norm(venv, source / NORM_FILE, steps)
+    if hasattr(venv, "obs_rms"):
+        rms = venv.obs_rms
+        unseen = rms.var < 1e-6
+        rms.var = np.where(unseen, 1.0, rms.var)
+        if run.get("zero_unseen"):
+            zero_input_weights(model.policy, np.flatnonzero(unseen), int(rms.mean.shape[0]))
+    if run.get("prefill"):
+        prefill(model, venv, run["prefill"])
+    return model
+
+
 def eval_score(scores: dict[str, float]) -> tuple[bool, float]:
     """Rank of an evaluation for ``keep: best`` (lower is better).
 
@@ -421,57 +478,18 @@ def main(args: Args) -> dict[str, Any]:
             algo_kwargs["action_noise"] = NormalActionNoise(
                 np.zeros(n_act), np.full(n_act, float(run["action_noise_std"]))
             )
-    if args.resume is None and "init_from" in run:
-        # Warm start: the source's weights, optimiser states and (SAC) entropy coefficient, this
-        # run's hyperparameters and seed, an empty replay buffer; its observation statistics,
-        # weighted as the steps it was trained on, go on updating with this env's observations.
-        source = init_source(args.algo, run["init_from"])
-        wanted = algo_kwargs.pop("policy_kwargs", None) or {}
-        model = cls.load(
-            source / MODEL_FILE,
-            env=venv,
-            device="cpu",
-            tensorboard_log=tb_dir,
-            seed=args.seed,
-            verbose=0,
-            **algo_kwargs,
-        )
-        source_meta = source / METADATA_FILE
-        steps = (
-            json.loads(source_meta.read_text()).get("timesteps") if source_meta.is_file() else None
-        )
-        _load_norm(venv, source / NORM_FILE, steps)
-        if hasattr(venv, "obs_rms"):
-            # Entries that never varied in the source env (the range readings of a path without
-            # obstacles: variance ~1e-9) get unit variance, so that they enter the network at
-            # their own scale rather than 10^4 times it; with zero_unseen, also zero weights in
-            # every first layer, so that the networks start as the source's and learn to use
-            # them.
-            rms = venv.obs_rms
-            unseen = np.flatnonzero(rms.var < 1e-6)
-            rms.var = np.where(rms.var < 1e-6, 1.0, rms.var)
-            if run.get("zero_unseen"):
-                zero_input_weights(model.policy, unseen, int(rms.mean.shape[0]))
-        if run.get("prefill"):
-            if not hasattr(model, "replay_buffer"):
-                raise ValueError(f"prefill is for SAC and TD3, not {args.algo}")
-            prefill(model, venv, run["prefill"])
-        differ = {k: v for k, v in wanted.items() if model.policy_kwargs.get(k) != v}
-        if differ:
-            raise ValueError(
-                f"init_from {run['init_from']!r}: its network has policy_kwargs"
-                f" {model.policy_kwargs}, this run asks for {differ}"
+        if "init_from" in run:
+            model = warm_start(cls, args.algo, run, algo_kwargs, venv, tb_dir, args.seed)
+        else:
+            model = cls(
+                "MlpPolicy",
+                venv,
+                seed=args.seed,
+                device="cpu",
+                verbose=0,
+                tensorboard_log=tb_dir,
+                **algo_kwargs,
             )
-    elif args.resume is None:
-        model = cls(
-            "MlpPolicy",
-            venv,
-            seed=args.seed,
-            device="cpu",
-            verbose=0,
-            tensorboard_log=tb_dir,
-            **algo_kwargs,
-        )
     start = time.perf_counter()
     callback = _make_callback(run_dir, venv, eval_env, run, start)
     done = model.num_timesteps if args.resume is not None else 0  # a warm start counts anew
