@@ -289,6 +289,45 @@ def figure_eight(
     return _sample("figure_eight", position, period, dt)
 
 
+def spiral(
+    dt: float = 0.5,
+    inner_radius: float = 0.2,
+    outer_radius: float = 0.8,
+    turns: float = 2.0,
+    duration: float = 60.0,
+    center: Sequence[float] = (0.0, 0.0),
+) -> Reference:
+    """An Archimedean spiral winding outwards counter-clockwise at a constant angular rate.
+
+    r(t) = r_0 + (r_1 - r_0) t / T, φ(t) = 2π n t / T - π/2, so that it starts below the
+    centre heading about +x; its speed grows with the radius (r ω at the ends, plus the small
+    radial drift) and its curvature falls from 1 / r_0 to 1 / r_1.
+
+    Args:
+        dt: Ts [s].
+        inner_radius: r_0, the radius at t = 0 [m].
+        outer_radius: r_1, the radius at t = T [m].
+        turns: n, the number of turns.
+        duration: T [s].
+        center: (x, y) [m].
+    """
+    if not (inner_radius > 0 and outer_radius > 0 and turns > 0):
+        raise ValueError(
+            f"spiral: inner_radius, outer_radius and turns must be > 0, got {inner_radius!r}, "
+            f"{outer_radius!r}, {turns!r}"
+        )
+    cx, cy = (float(c) for c in center)
+    r0, r1 = float(inner_radius), float(outer_radius)
+
+    def position(t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        u = t / duration
+        r = r0 + (r1 - r0) * u
+        phi = 2.0 * math.pi * turns * u - 0.5 * math.pi
+        return cx + r * np.cos(phi), cy + r * np.sin(phi)
+
+    return _sample("spiral", position, duration, dt)
+
+
 def waypoints(points: ArrayLike, dt: float = 0.5) -> Reference:
     """Piecewise-linear reference through timed waypoints.
 
@@ -322,6 +361,7 @@ SHAPES: dict[str, Callable[..., Reference]] = {
     "circle": circle,
     "figure_eight": figure_eight,
     "waypoints": waypoints,
+    "spiral": spiral,
 }
 
 

@@ -350,9 +350,9 @@ def test_make_reference_passes_a_reference_through() -> None:
 
 
 def test_make_reference_unknown_type_lists_valid_ones() -> None:
-    with pytest.raises(ValueError, match="spiral") as info:
-        make_reference("spiral", 0.5)
-    for name in ("lemniscate", "square", "circle", "figure_eight", "waypoints"):
+    with pytest.raises(ValueError, match="hyperbola") as info:
+        make_reference("hyperbola", 0.5)
+    for name in ("lemniscate", "square", "circle", "figure_eight", "waypoints", "spiral"):
         assert name in str(info.value)
     with pytest.raises(ValueError, match="one of"):
         make_reference({"radius": 1.0}, 0.5)
@@ -365,3 +365,26 @@ def test_make_reference_bad_arguments() -> None:
         make_reference({"type": "lemniscate", "duration": 0}, 0.5)
     with pytest.raises(TypeError, match="shape name"):
         make_reference(3, 0.5)  # type: ignore[arg-type]
+
+
+def test_spiral_winds_outwards_at_a_constant_angular_rate() -> None:
+    ref = make_reference(
+        {
+            "type": "spiral",
+            "inner_radius": 0.2,
+            "outer_radius": 0.8,
+            "turns": 2.0,
+            "duration": 60.0,
+            "center": (1.0, 0.5),
+        },
+        0.5,
+    )
+    assert ref.num_samples == 121
+    r = np.hypot(ref.x - 1.0, ref.y - 0.5)
+    np.testing.assert_allclose(r, np.linspace(0.2, 0.8, 121), atol=1e-12)
+    np.testing.assert_allclose([ref.x[0], ref.y[0]], [1.0, 0.3], atol=1e-12)
+    angle = np.unwrap(np.arctan2(ref.y - 0.5, ref.x - 1.0))
+    np.testing.assert_allclose(np.diff(angle), 2 * 2 * np.pi / 120, atol=1e-12)
+    assert np.all(ref.omega[1:-1] > 0)  # counter-clockwise
+    with pytest.raises(ValueError, match="turns must be > 0"):
+        make_reference({"type": "spiral", "turns": 0.0}, 0.5)
