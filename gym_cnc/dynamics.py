@@ -16,8 +16,9 @@ robot counter-clockwise. This package uses the usual convention instead: a large
 torque turns it counter-clockwise (omega > 0). Everything here, the plots' wheel labels
 included, follows that one convention.
 
-**Disturbance** w(t) = (A_1 sin(f t), A_2 sin(f t)), by default A = 0.01 and f = 2 rad/s (the
-paper's w̄ = 0.01 sin 2t). The paper does not say where it enters; :class:`Disturbance` offers
+**Disturbance** w(t) = (A_1 sin(f t + phi), A_2 sin(f t + phi)), by default A = 0.01,
+f = 2 rad/s and phi = 0 (the paper's w̄ = 0.01 sin 2t). The paper does not say where it enters;
+:class:`Disturbance` offers
 
 * ``"velocity"`` (default): an unmodelled *kinematic* disturbance added to the velocities that
   move the pose, x' = (v + w_1) cos(theta), ..., theta' = omega + w_2; the velocity states
@@ -30,7 +31,8 @@ paper's w̄ = 0.01 sin 2t). The paper does not say where it enters; :class:`Dist
 have closed forms (a quadratic in time plus, for the disturbance, a cosine); x and y are their
 integrals of v cos(theta) and v sin(theta), taken by Gauss–Legendre quadrature on ``panels``
 sub-intervals of the period. The same function serves plain floats (``xp=math``, the single
-environment) and numpy arrays (``xp=numpy``, the vector environment).
+environment) and numpy arrays (``xp=numpy``, the vector environment, which may give each row its
+own amplitude and phase with :class:`DisturbanceRows`).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from types import ModuleType
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 DisturbanceMode = Literal["velocity", "torque", "none"]
 DISTURBANCE_MODES: tuple[str, ...] = ("velocity", "torque", "none")
@@ -110,18 +113,20 @@ class RobotParams:
 
 @dataclasses.dataclass(frozen=True)
 class Disturbance:
-    """The additive disturbance w(t) = amplitude * sin(frequency * t) (paper §4, w̄).
+    """The additive disturbance w(t) = amplitude * sin(frequency * t + phase) (paper §4, w̄).
 
     Attributes:
         mode: where it enters: ``"velocity"`` (v and omega of eq. 2), ``"torque"`` (tau_L and
             tau_R of eq. 3) or ``"none"``.
         amplitude: (A_1, A_2): [m/s, rad/s] in velocity mode, [N·m, N·m] in torque mode.
         frequency: f [rad/s] (paper: 2).
+        phase: phi, the sine's argument at t = 0 [rad] (paper: 0), any finite number.
     """
 
     mode: DisturbanceMode = "velocity"
     amplitude: tuple[float, float] = (0.01, 0.01)
     frequency: float = 2.0
+    phase: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in DISTURBANCE_MODES:
@@ -147,6 +152,11 @@ class Disturbance:
                 f"Disturbance.frequency must be a finite number [rad/s], got {self.frequency!r}"
             )
         object.__setattr__(self, "frequency", float(self.frequency))
+        if isinstance(self.phase, bool) or not (
+            isinstance(self.phase, numbers.Real) and math.isfinite(self.phase)
+        ):
+            raise ValueError(f"Disturbance.phase must be a finite number [rad], got {self.phase!r}")
+        object.__setattr__(self, "phase", float(self.phase))
 
     @classmethod
     def off(cls) -> Disturbance:
@@ -161,8 +171,56 @@ class Disturbance:
         """w(t) [units of ``mode``]."""
         if not self.active:
             return 0.0, 0.0
-        s = math.sin(self.frequency * t)
+        s = math.sin(self.frequency * t + self.phase)
         return self.amplitude[0] * s, self.amplitude[1] * s
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DisturbanceRows:
+    """N disturbances of one mode and frequency, each row with its own amplitude and phase.
+
+    What :func:`step` takes with ``xp=numpy`` when the rows of a vector environment drew
+    different disturbances (``gym_cnc.randomization``): row i is
+    ``Disturbance(mode, (amplitude[0][i], amplitude[1][i]), frequency, phase[i])``. A row of
+    zero amplitude adds zero; unlike :class:`Disturbance` the rows are not switched off by it.
+
+    Attributes:
+        mode: where every row's disturbance enters (see :class:`Disturbance`).
+        amplitude: (A_1, A_2), two (N,) arrays [units of ``mode``].
+        frequency: f, shared by the rows [rad/s].
+        phase: (N,) array of phi [rad].
+    """
+
+    mode: DisturbanceMode
+    amplitude: tuple[NDArray[np.float64], NDArray[np.float64]]
+    frequency: float
+    phase: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        if self.mode not in DISTURBANCE_MODES:
+            raise ValueError(
+                f"DisturbanceRows.mode must be one of {DISTURBANCE_MODES}, got {self.mode!r}"
+            )
+        if not math.isfinite(self.frequency):
+            raise ValueError(
+                f"DisturbanceRows.frequency must be a finite number [rad/s], got {self.frequency!r}"
+            )
+        a1, a2 = (np.asarray(a, dtype=np.float64) for a in self.amplitude)
+        phase = np.asarray(self.phase, dtype=np.float64)
+        if not (a1.ndim == 1 and a1.shape == a2.shape == phase.shape):
+            raise ValueError(
+                "DisturbanceRows.amplitude and .phase must be (N,) arrays of one length, got "
+                f"shapes {a1.shape}, {a2.shape} and {phase.shape}"
+            )
+        if not (np.isfinite(a1).all() and np.isfinite(a2).all() and np.isfinite(phase).all()):
+            raise ValueError("DisturbanceRows.amplitude and .phase must be finite")
+        object.__setattr__(self, "amplitude", (a1, a2))
+        object.__setattr__(self, "phase", phase)
+        object.__setattr__(self, "frequency", float(self.frequency))
+
+    @property
+    def active(self) -> bool:
+        return self.mode != "none"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -234,7 +292,7 @@ def step(
     torque: tuple[Any, Any],
     t0: Any,
     params: RobotParams,
-    disturbance: Disturbance,
+    disturbance: Disturbance | DisturbanceRows,
     quadrature: Quadrature,
     xp: ModuleType = math,
 ) -> tuple[Any, Any, Any, Any, Any]:
@@ -245,10 +303,11 @@ def step(
     Args:
         state: (x, y, theta, v, omega) [m, m, rad, m/s, rad/s]: floats, or (N,) arrays.
         torque: (tau_L, tau_R) [N·m] applied over the period, before the disturbance.
-        t0: time at the start of the period [s] (the disturbance's phase); a float, or an
-            (N,) array with ``xp=numpy``.
+        t0: time at the start of the period [s] (the disturbance's argument is f t0 + phi); a
+            float, or an (N,) array with ``xp=numpy``.
         params: the robot's true parameters.
-        disturbance: the additive disturbance.
+        disturbance: the additive disturbance; with ``xp=numpy`` also a
+            :class:`DisturbanceRows` of one amplitude and phase per row.
         quadrature: nodes over the period; its ``dt`` is the control period [s].
         xp: ``math`` for floats, ``numpy`` for arrays.
 
@@ -260,24 +319,32 @@ def step(
     dt = quadrature.dt
     cos, sin = xp.cos, xp.sin
 
-    # Disturbance terms, integrated in closed form: ∫ sin(f s) ds from t0.
+    # Disturbance terms, integrated in closed form: ∫ sin(f u + phi) du from t0.
     mode = disturbance.mode if disturbance.active else "none"
     f = disturbance.frequency
+    phase = disturbance.phase
     a1, a2 = disturbance.amplitude
-    dv = dw = 0.0  # disturbance coefficients on v and on theta
+    dv: Any = 0.0  # disturbance coefficients on v and on theta
+    dw: Any = 0.0
     if mode == "torque":
         dv = (a1 + a2) * params.linear_gain
         dw = (a2 - a1) * params.angular_gain
-    # t0 may be an array (rows of a vector env at different times): use xp throughout.
-    cos0: Any = cos(f * t0) if mode != "none" else 0.0
+    # t0 (rows of a vector env at different times) and the rows' phases may be arrays: use xp
+    # throughout. f (t0 + s) + phi, not f t0 + f s + phi: with phi = 0 the numbers are exactly
+    # those of the sine without a phase.
+    cos0: Any = cos(f * t0 + phase) if mode != "none" else 0.0
+    # f = 0: w is the constant A sin(phi), whose integrals are polynomials in s.
+    const: Any = sin(phase) if f == 0.0 and mode != "none" else 0.0
 
-    def primitive(s: float) -> Any:  # ∫_{t0}^{t0+s} sin(f u) du
-        return (cos0 - cos(f * (t0 + s))) / f if f != 0.0 else 0.0
-
-    def primitive2(s: float) -> Any:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w) dw du
+    def primitive(s: float) -> Any:  # ∫_{t0}^{t0+s} sin(f u + phi) du
         if f == 0.0:
-            return 0.0
-        return (cos0 * s - (sin(f * (t0 + s)) - sin(f * t0)) / f) / f
+            return const * s
+        return (cos0 - cos(f * (t0 + s) + phase)) / f
+
+    def primitive2(s: float) -> Any:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w + phi) dw du
+        if f == 0.0:
+            return 0.5 * const * s * s
+        return (cos0 * s - (sin(f * (t0 + s) + phase) - sin(f * t0 + phase)) / f) / f
 
     sum_x: Any = 0.0
     sum_y: Any = 0.0
@@ -285,7 +352,7 @@ def step(
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
         if mode == "velocity":
-            speed = speed + a1 * sin(f * (t0 + s))
+            speed = speed + a1 * sin(f * (t0 + s) + phase)
             heading = heading + a2 * primitive(s)
         elif mode == "torque":
             speed = speed + dv * primitive(s)

@@ -13,6 +13,7 @@ from gymnasium import spaces
 
 from gym_cnc import dynamics
 from gym_cnc.geometry import FloatArray, wrap_angle
+from gym_cnc.randomization import EpisodeRandomization, parse_randomization
 from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
 from gym_cnc.scenario import Scenario, Task, build_scenario, load_scenario_file
 
@@ -131,7 +132,17 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     The scenario's initial pose (the paper's: (0.75, -0.25, π/2) for the lemniscate,
     (0, -0.1, 0) for the square) at rest, t = 0, reference sample 0. Nothing is random unless
-    the subclass draws the task (``RandomTrackingEnv``).
+    the subclass draws the task (``RandomTrackingEnv``) or ``randomize`` is given.
+
+    With ``randomize`` (a :class:`gym_cnc.randomization.EpisodeRandomization` or a mapping of
+    its fields) each reset draws, from the seeded ``np_random`` and after the subclass's draw,
+    the disturbance's phase phi ~ U[0, 2π) and/or an amplitude scale ~ U[lo, hi] and/or a
+    uniform offset of the initial pose within ±(dx, dy, dθ); ``gym_cnc.randomization`` gives
+    the order of the draws. ``env.reset(seed=E)`` therefore reproduces episode E exactly, alone
+    or after other episodes. The draws never compound: each starts from
+    ``env.unwrapped.base_scenario``, the scenario built from the arguments, while
+    ``env.unwrapped.scenario`` is the episode's drawn scenario: the initial pose and the
+    disturbance actually used.
 
     ## Episode end
 
@@ -157,8 +168,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Privileged knowledge
 
     ``env.unwrapped.task`` (a :class:`gym_cnc.scenario.Task`): the episode's reference, the
-    obstacles with their vertices and the *nominal* robot parameters. A scripted controller may
-    read it at each episode start; a learning agent sees only the observation.
+    obstacles with their vertices, the initial pose (drawn, with ``randomize``: the robot's
+    start is measured) and the *nominal* robot parameters; not the disturbance. A scripted
+    controller may read it at each episode start; a learning agent sees only the observation.
 
     ## Arguments
 
@@ -170,13 +182,15 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     * ``robot``: true ``RobotParams`` (or a mapping); ``nominal_robot``: what the task reports.
     * ``control_dt``: Ts [s], default 0.5.
     * ``scenario``: a YAML file holding any of the above (keywords given too override it).
+    * ``randomize``: what to draw per episode (see Starting state); default None, nothing. A
+      start offset that could put the footprint inside an obstacle raises ``ValueError``.
     * ``terminate_on_collision`` (True), ``arena_margin`` (1.0 m), ``reward_weights``,
       ``sensor_angles``, ``sensor_range`` (1.0 m), ``preview_steps``, ``quadrature_panels`` (1),
       ``render_mode`` (``"rgb_array"`` or ``"human"``).
 
     ## Version history
 
-    * v0: initial version.
+    * v0: initial version; ``randomize`` added later, off by default (episodes unchanged).
 
     ## Example
 
@@ -212,7 +226,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         preview_steps: Sequence[int] = DEFAULT_PREVIEW_STEPS,
         quadrature_panels: int = 1,
         render_mode: str | None = None,
+        randomize: EpisodeRandomization | Mapping[str, Any] | None = None,
     ) -> None:
+        self.randomization: EpisodeRandomization = parse_randomization(randomize)
         options: dict[str, Any] = load_scenario_file(scenario) if scenario is not None else {}
         given = {
             "trajectory": trajectory,
@@ -228,7 +244,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         options.setdefault("disturbance", "velocity")
         options.setdefault("trajectory", "lemniscate")
         self.scenario_options = options
-        self.scenario: Scenario = build_scenario(**options)
+        self.base_scenario: Scenario = build_scenario(**options)
+        self.randomization.check_start(self.base_scenario)
+        self.scenario: Scenario = self.base_scenario
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -264,8 +282,23 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- the episode's task ----------------------------------------------------------------
 
     def sample_scenario(self, rng: np.random.Generator) -> Scenario:
-        """The scenario of the next episode. Fixed here; drawn from ``rng`` in subclasses."""
-        return self.scenario
+        """The next episode's scenario before ``randomize``: ``base_scenario`` here.
+
+        Subclasses draw it from ``rng``, building on ``base_scenario`` (never on the last
+        episode's ``scenario``).
+        """
+        return self.base_scenario
+
+    def draw_scenario(self, rng: np.random.Generator) -> Scenario:
+        """The next episode's scenario: :meth:`sample_scenario`, then ``randomize`` applied.
+
+        The one path by which the single env (at ``reset``, with ``np_random``) and the vector
+        env (per row, with the row's generator) get their scenarios.
+        """
+        scenario = self.sample_scenario(rng)
+        if self.randomization.active:
+            scenario = self.randomization.apply(scenario, rng)
+        return scenario
 
     def observation_bound(
         self, duration: float | None = None, extent: float | None = None
@@ -278,7 +311,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
         Args:
             duration: episode length to assume [s]; default this scenario's.
-            extent: arena diagonal to assume [m]; default this scenario's.
+            extent: arena diagonal to assume [m]; default this scenario's, plus twice the
+                reach of ``randomize``'s start offset.
         """
         ref = self.scenario.reference
         robot = self.scenario.robot
@@ -286,7 +320,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             duration = ref.duration
         if extent is None:
             x0, x1, y0, y1 = self.task.arena
-            extent = math.hypot(x1 - x0, y1 - y0)
+            # A drawn start can grow the arena (it holds the start) by up to the offset's reach.
+            extent = math.hypot(x1 - x0, y1 - y0) + 2.0 * self.randomization.start_reach
         top_speed = 2.0 * robot.torque_limit * robot.linear_gain * duration
         top_turn = 2.0 * robot.torque_limit * robot.angular_gain * duration
         reference_peak = 10.0 * float(max(np.abs(ref.v).max(), np.abs(ref.omega).max(), 1.0))
@@ -320,7 +355,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        scenario = self.sample_scenario(self.np_random)
+        scenario = self.draw_scenario(self.np_random)
         if scenario is not self.scenario:
             self._set_scenario(scenario)
         self._reset_state()

@@ -11,7 +11,9 @@ At each reset the scenario is drawn from the environment's seeded ``np_random``:
   path's local heading, and redrawn (up to 20 times, then dropped) if it would touch the
   start footprint with a 0.1 m margin.
 
-The robot, disturbance and control period stay those given at construction.
+The robot, disturbance and control period stay those given at construction. With
+``randomize`` (see :class:`gym_cnc.env.TrackingEnv`), its draws follow these, from the same
+generator, and the obstacles keep clear of every start within its offset's reach.
 """
 
 from __future__ import annotations
@@ -117,18 +119,22 @@ class RandomTrackingEnv(TrackingEnv):
         # Every drawn reference lasts at most 60 s and fits in a 3 m square.
         return super().observation_bound(
             duration=60.0 if duration is None else duration,
-            extent=(3.0 + 2 * self.arena_margin) * math.sqrt(2) if extent is None else extent,
+            extent=(
+                (3.0 + 2 * self.arena_margin) * math.sqrt(2) + 2.0 * self.randomization.start_reach
+                if extent is None
+                else extent
+            ),
         )
 
     def sample_scenario(self, rng: np.random.Generator) -> Scenario:
-        base = self.scenario
+        base = self.base_scenario
         reference = random_reference(rng, base.control_dt)
         x0, y0, th0 = reference.pose(0)
         dx, dy, dth = (rng.uniform(-p, p) if p > 0 else 0.0 for p in self.pose_offset)
         start = (x0 + float(dx), y0 + float(dy), th0 + float(dth))
-        obstacles = random_obstacles(
-            rng, reference, start, base.robot.footprint_radius + 0.1, self.max_obstacles
-        )
+        # Clear of the start footprint by 0.1 m, wherever randomize moves the start.
+        keep_out = base.robot.footprint_radius + 0.1 + self.randomization.start_reach
+        obstacles = random_obstacles(rng, reference, start, keep_out, self.max_obstacles)
         return build_scenario(
             trajectory=reference,
             obstacles=obstacles,

@@ -15,7 +15,7 @@ Scenario file (YAML; every key optional, unknown keys are errors)::
       - [[1.2, 0.95], [1.35, 0.95], [1.35, 1.05], [1.2, 1.05]]
       - {type: rectangle, center: [0.5, 0.0], size: [0.15, 0.1], angle: 0.0}
     initial_pose: [0.75, -0.25, 1.5708]   # x [m], y [m], theta [rad]; default: the reference's
-    disturbance: {mode: velocity, amplitude: [0.01, 0.01], frequency: 2.0}   # or none
+    disturbance: {mode: velocity, amplitude: [0.01, 0.01], frequency: 2.0, phase: 0.0}  # or none
     robot: {mass: 0.65, inertia: 0.36}    # any RobotParams field
     nominal_robot: {mass: 0.65}           # what the controller is told; default: robot
 """

@@ -9,7 +9,8 @@ termination, truncation and info), because both call the same functions:
 * the reward: :func:`gym_cnc.rewards.reward_terms` with ``xp=numpy``;
 * clearance and range sensing: :func:`gym_cnc.geometry.padded_signed_distance` and
   :func:`gym_cnc.geometry.padded_ray_distance` over all robots × polygons × edges at once;
-* the scenarios: the public ``sample_scenario(rng)`` of one template single env.
+* the scenarios: the public ``draw_scenario(rng)`` of one template single env (its
+  ``sample_scenario`` and then its ``randomize``).
 
 Registered as the ``vector_entry_point`` of every id, so
 ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")`` builds one.
@@ -29,6 +30,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from gym_cnc import dynamics
+from gym_cnc.dynamics import Disturbance, DisturbanceRows
 from gym_cnc.env import INFO_KEYS, TrackingEnv
 from gym_cnc.geometry import (
     FloatArray,
@@ -67,9 +69,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     step against Gymnasium's ``SyncVectorEnv`` of single envs, auto-resets included.
 
     One template single env is built from the keyword arguments: it validates them and supplies
-    the scenarios (``template.sample_scenario(rng)``) and every setting. The robot, the
-    disturbance and the control period Ts are shared by all rows (they come from the template's
-    scenario); each row has its own reference, obstacles, arena and initial pose.
+    the scenarios (``template.draw_scenario(rng)``) and every setting. The robot, the
+    disturbance's mode and frequency and the control period Ts are shared by all rows (they come
+    from the template's base scenario); each row has its own reference, obstacles, arena and
+    initial pose, and with ``randomize`` its own disturbance amplitude and phase
+    (:class:`gym_cnc.dynamics.DisturbanceRows`).
 
     ## Spaces
 
@@ -97,8 +101,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     row that ended at step t is reset at step t + 1 instead of being stepped. Its action is
     ignored; it returns the reset observation, reward 0 and ``terminated = truncated = False``.
     A fixed-scenario env resets a row by copying its initial state; ``RandomTrackingVectorEnv``
-    draws the row's next scenario from the row's own generator, which is the only per-row
-    Python work of a step.
+    and any env with ``randomize`` draw the row's next scenario from the row's own generator,
+    which is the only per-row Python work of a step.
 
     ## Info
 
@@ -124,8 +128,9 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     ``reset(seed=s)`` gives row i the generator ``gymnasium.utils.seeding.np_random(s + i)``,
     the one a single env reset with seed s + i gets; ``reset(seed=[s_0, ..., s_{N-1}])`` gives
     row i ``s_i`` (None: keep the row's generator). Each row keeps drawing from its own
-    generator at later auto-resets, so the scenarios of ``RandomTrackingVectorEnv`` follow those
-    of the single envs. ``options={"reset_mask": mask}`` ((N,) bool) resets only those rows.
+    generator at later auto-resets, so the scenarios of ``RandomTrackingVectorEnv`` and the
+    draws of ``randomize`` follow those of the single envs. ``options={"reset_mask": mask}``
+    ((N,) bool) resets only those rows.
 
     ## Performance
 
@@ -198,9 +203,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
         template = self.env_class(**kwargs)
         self.template: TrackingEnv = template
-        scenario = template.scenario
+        scenario = template.base_scenario
         self._robot = scenario.robot
-        self._disturbance = scenario.disturbance
+        self._disturbance: Disturbance | DisturbanceRows = scenario.disturbance
+        # Each row its own amplitude and phase, when randomize may draw them.
+        self._per_row_disturbance = template.randomization.active and scenario.disturbance.active
         self._control_dt = scenario.control_dt
         self._quadrature = dynamics.Quadrature.make(scenario.control_dt, template.quadrature_panels)
         self._weights = template.reward_weights
@@ -211,8 +218,12 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._sensor_range = template.sensor_range
         # Reference rows looked up per step: the current sample and the previews.
         self._lookahead = np.array((0, *template.preview_steps), dtype=np.int64)
-        # A subclass that does not override sample_scenario keeps one scenario for ever.
-        self._fixed = type(template).sample_scenario is TrackingEnv.sample_scenario
+        # A subclass that does not override sample_scenario, without randomize, keeps one
+        # scenario for ever.
+        self._fixed = (
+            type(template).sample_scenario is TrackingEnv.sample_scenario
+            and not template.randomization.active
+        )
 
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -222,9 +233,12 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         n = self.num_envs
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._tasks: list[Task] = [template.task] * n
+        self._scenarios: list[Scenario] = [scenario] * n
         self._last = np.zeros(n, dtype=np.int64)
         self._arena = np.zeros((n, 4))
         self._initial_pose = np.zeros((n, 3))
+        self._amplitude = np.tile(scenario.disturbance.amplitude, (n, 1))  # (rows, 2)
+        self._phase = np.full(n, scenario.disturbance.phase)
         self._has_obstacles = np.zeros(n, dtype=bool)
         self._ref = np.zeros((n, 2, _REF_COLUMNS))  # (rows, K_max, 6), see _reference_table
         self._polys = np.zeros((n, 0, 3, 2))  # (rows, P_max, V_max, 2), ObstacleMap.padded
@@ -371,9 +385,16 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     def task(self, index: int) -> Task:
         """Privileged knowledge about row ``index``'s episode (see ``TrackingEnv.task``)."""
+        return self._tasks[self._row_index(index)]
+
+    def scenario(self, index: int) -> Scenario:
+        """Row ``index``'s episode scenario as drawn: its initial pose and disturbance included."""
+        return self._scenarios[self._row_index(index)]
+
+    def _row_index(self, index: int) -> int:
         if not (isinstance(index, (int, np.integer)) and 0 <= index < self.num_envs):
             raise ValueError(f"index must be an integer in [0, {self.num_envs}), got {index!r}")
-        return self._tasks[int(index)]
+        return int(index)
 
     # -- pieces of the pipeline ------------------------------------------------------------
 
@@ -580,7 +601,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             if rng is None:
                 rng, _ = seeding.np_random()
                 self._rngs[i] = rng
-            scenarios.append(self.template.sample_scenario(rng))
+            scenarios.append(self.template.draw_scenario(rng))
         self._write_scenarios(rows, scenarios)
 
     def _write_scenarios(self, rows: IntArray, scenarios: list[Scenario]) -> None:
@@ -606,10 +627,33 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     ) -> None:
         for i, scenario, task in zip(rows, scenarios, tasks, strict=True):
             self._tasks[i] = task
+            self._scenarios[i] = scenario
             self._last[i] = scenario.reference.num_samples - 1
             self._arena[i] = task.arena
             self._initial_pose[i] = scenario.initial_pose
             self._has_obstacles[i] = len(scenario.obstacles) > 0
+            self._amplitude[i] = scenario.disturbance.amplitude
+            self._phase[i] = scenario.disturbance.phase
+        if self._per_row_disturbance:
+            self._disturbance = self._disturbance_rows(scenarios)
+
+    def _disturbance_rows(self, scenarios: Sequence[Scenario]) -> DisturbanceRows:
+        """Every row's disturbance; the new ``scenarios`` must keep the shared mode, frequency."""
+        shared = self.template.base_scenario.disturbance
+        for scenario in scenarios:
+            drawn = scenario.disturbance
+            if (drawn.mode, drawn.frequency) != (shared.mode, shared.frequency):
+                raise ValueError(
+                    f"{type(self).__name__} rows share the disturbance's mode and frequency "
+                    f"{(shared.mode, shared.frequency)}; a drawn scenario has "
+                    f"{(drawn.mode, drawn.frequency)}"
+                )
+        return DisturbanceRows(
+            mode=shared.mode,
+            amplitude=(self._amplitude[:, 0].copy(), self._amplitude[:, 1].copy()),
+            frequency=shared.frequency,
+            phase=self._phase.copy(),
+        )
 
     def _grow(self, k_max: int, p_max: int, v_max: int) -> None:
         """Enlarge the per-row tables to hold k_max samples, p_max polygons of v_max vertices."""

@@ -14,6 +14,7 @@ from gym_cnc import dynamics
 from gym_cnc.dynamics import (
     DISTURBANCE_MODES,
     Disturbance,
+    DisturbanceRows,
     Quadrature,
     RobotParams,
     accelerations,
@@ -47,11 +48,12 @@ def rk4_reference(
     mode = disturbance.mode
     a1, a2 = disturbance.amplitude
     freq = disturbance.frequency
+    phase = disturbance.phase
 
     def rhs(t: float, s: tuple[float, ...]) -> tuple[float, ...]:
         _, _, th, v, w = s
-        w1 = a1 * math.sin(freq * t)
-        w2 = a2 * math.sin(freq * t)
+        w1 = a1 * math.sin(freq * t + phase)
+        w2 = a2 * math.sin(freq * t + phase)
         left, right = (tau_l + w1, tau_r + w2) if mode == "torque" else (tau_l, tau_r)
         v_dot = (left + right) / (mass * radius)
         w_dot = base * (right - left) / (2.0 * inertia * radius)
@@ -90,7 +92,9 @@ def closed_form_theta_v_omega(
     a_w = (torque[1] - torque[0]) * ang
     f = disturbance.frequency
     a1, a2 = disturbance.amplitude
-    # I1 = ∫_{t0}^{t0+dt} sin(f u) du; I2 = ∫_0^dt ∫_{t0}^{t0+s} sin(f u) du ds.
+    # I1 = ∫_{t0}^{t0+dt} sin(f u + p) du; I2 = ∫_0^dt ∫_{t0}^{t0+s} sin(f u + p) du ds, written
+    # with the phase shifted into time: sin(f u + p) = sin(f (u + p / f)).
+    t0 = t0 + disturbance.phase / f
     i1 = (math.cos(f * t0) - math.cos(f * (t0 + dt))) / f
     i2 = (dt * math.cos(f * t0) - (math.sin(f * (t0 + dt)) - math.sin(f * t0)) / f) / f
     theta = th + w * dt + 0.5 * a_w * dt**2
@@ -207,6 +211,59 @@ def test_velocity_mode_leaves_the_velocity_states_undisturbed() -> None:
     assert disturbed[4] == plain[4]
     assert disturbed[2] != plain[2]
     assert disturbed[:2] != plain[:2]
+
+
+PHASES = (1.1, -2.5)
+
+
+@functools.cache
+def cached_rk4_phase(case_index: int, mode: str, phase: float) -> tuple[float, ...]:
+    state, torque, t0, amplitude = CASES[case_index]
+    disturbance = Disturbance(mode, amplitude, phase=phase)  # type: ignore[arg-type]
+    return rk4_reference(state, torque, t0, PARAMS, disturbance)
+
+
+@pytest.mark.parametrize("phase", PHASES)
+@pytest.mark.parametrize("mode", ["velocity", "torque"])
+@pytest.mark.parametrize("case_index", [0, 2])
+def test_step_with_a_phase_matches_closed_form_and_fine_rk4(
+    case_index: int, mode: str, phase: float
+) -> None:
+    state, torque, t0, amplitude = CASES[case_index]
+    disturbance = Disturbance(mode, amplitude, phase=phase)  # type: ignore[arg-type]
+    out = run_step(state, torque, t0=t0, disturbance=disturbance)
+    theta, v, w = closed_form_theta_v_omega(state, torque, t0, PARAMS, disturbance)
+    assert out[2] == pytest.approx(theta, abs=1e-12)
+    assert out[3] == pytest.approx(v, abs=1e-12)
+    assert out[4] == pytest.approx(w, abs=1e-12)
+    reference = cached_rk4_phase(case_index, mode, phase)
+    np.testing.assert_allclose(out[:2], reference[:2], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(out[2:], reference[2:], rtol=0, atol=1e-10)
+    # The phase matters: the step differs from the one without it by more than the tolerance.
+    plain = run_step(state, torque, t0=t0, disturbance=dataclasses.replace(disturbance, phase=0))
+    assert max(abs(a - b) for a, b in zip(out, plain, strict=True)) > 1e-6
+
+
+@pytest.mark.parametrize("mode", ["velocity", "torque"])
+def test_phase_is_a_shift_in_time(mode: str) -> None:
+    # sin(f t + p) = sin(f (t + p / f)): a phase p at t0 is no phase at t0 + p / f.
+    state, torque, t0, amplitude = CASES[0]
+    f, p = 2.0, 0.9
+    shifted = run_step(state, torque, t0, Disturbance(mode, amplitude, f, phase=p))  # type: ignore[arg-type]
+    later = run_step(state, torque, t0 + p / f, Disturbance(mode, amplitude, f))  # type: ignore[arg-type]
+    np.testing.assert_allclose(shifted, later, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("mode", ["velocity", "torque"])
+def test_zero_frequency_with_a_phase_is_a_constant_disturbance(mode: str) -> None:
+    state, torque, t0, amplitude = CASES[0]
+    disturbance = Disturbance(mode, amplitude, frequency=0.0, phase=0.7)  # type: ignore[arg-type]
+    assert disturbance.value(5.0) == pytest.approx(
+        (amplitude[0] * math.sin(0.7), amplitude[1] * math.sin(0.7))
+    )
+    out = run_step(state, torque, t0=t0, disturbance=disturbance)
+    reference = rk4_reference(state, torque, t0, PARAMS, disturbance, substeps=2000)
+    np.testing.assert_allclose(out, reference, rtol=0, atol=1e-10)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -382,6 +439,13 @@ def test_equal_torque_disturbance_does_not_turn_and_accelerates_by_2a_over_mr() 
     assert (out[3] - state[3]) / tiny == pytest.approx(gain, rel=1e-6)
 
 
+def test_disturbance_value_honours_the_phase() -> None:
+    d = Disturbance("velocity", (0.01, 0.03), frequency=2.0, phase=0.5)
+    assert d.value(0.4) == pytest.approx((0.01 * math.sin(1.3), 0.03 * math.sin(1.3)))
+    assert Disturbance().phase == 0.0
+    assert Disturbance.off().value(1.0) == (0.0, 0.0)
+
+
 def test_disturbance_phase_depends_on_t0() -> None:
     d = Disturbance("velocity", (0.05, 0.05))
     state = (0.0, 0.0, 0.0, 0.1, 0.0)
@@ -404,10 +468,8 @@ def test_zero_frequency_disturbance_is_inert() -> None:
 # numpy / math agreement
 
 
-@pytest.mark.parametrize("mode", DISTURBANCE_MODES)
-def test_numpy_arrays_give_the_same_numbers_as_math_per_row(mode: str) -> None:
-    rng = np.random.default_rng(11)
-    n = 9
+def random_rows(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 5) states and (n, 2) torques well inside the limit, for the numpy path."""
     states = np.column_stack(
         [
             rng.uniform(-2, 2, n),
@@ -417,7 +479,14 @@ def test_numpy_arrays_give_the_same_numbers_as_math_per_row(mode: str) -> None:
             rng.uniform(-1, 1, n),
         ]
     )
-    torques = rng.uniform(-0.25, 0.25, size=(n, 2))
+    return states, rng.uniform(-0.25, 0.25, size=(n, 2))
+
+
+@pytest.mark.parametrize("mode", DISTURBANCE_MODES)
+def test_numpy_arrays_give_the_same_numbers_as_math_per_row(mode: str) -> None:
+    rng = np.random.default_rng(11)
+    n = 9
+    states, torques = random_rows(rng, n)
     t0 = 6.5
     disturbance = Disturbance(mode, (0.01, -0.015))  # type: ignore[arg-type]
     quad = Quadrature.make(DT, panels=2, nodes=4)
@@ -437,6 +506,46 @@ def test_numpy_arrays_give_the_same_numbers_as_math_per_row(mode: str) -> None:
         )
         assert all(type(c) is float for c in row)
         np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("mode", DISTURBANCE_MODES)
+def test_disturbance_rows_give_each_row_its_own_amplitude_and_phase(mode: str) -> None:
+    rng = np.random.default_rng(5)
+    n = 6
+    states, torques = random_rows(rng, n)
+    t0 = rng.uniform(0.0, 40.0, n)
+    amplitude = rng.uniform(-0.03, 0.03, size=(n, 2))
+    amplitude[2] = 0.0  # a row without disturbance among disturbed ones
+    phase = rng.uniform(0.0, 2 * math.pi, n)
+    rows = DisturbanceRows(mode, (amplitude[:, 0], amplitude[:, 1]), 2.0, phase)  # type: ignore[arg-type]
+    quad = Quadrature.make(DT, panels=2, nodes=4)
+    batch = dynamics.step(
+        tuple(states.T), (torques[:, 0], torques[:, 1]), t0, PARAMS, rows, quad, xp=np
+    )
+    for i in range(n):
+        disturbance = Disturbance(mode, tuple(amplitude[i]), 2.0, float(phase[i]))  # type: ignore[arg-type]
+        row = dynamics.step(
+            tuple(float(c) for c in states[i]),
+            (float(torques[i, 0]), float(torques[i, 1])),
+            float(t0[i]),
+            PARAMS,
+            disturbance,
+            quad,
+        )
+        np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
+
+
+def test_disturbance_rows_validation() -> None:
+    ok = (np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="mode"):
+        DisturbanceRows("wind", ok, 2.0, np.zeros(3))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="frequency"):
+        DisturbanceRows("velocity", ok, math.nan, np.zeros(3))
+    with pytest.raises(ValueError, match="shapes"):
+        DisturbanceRows("velocity", ok, 2.0, np.zeros(2))
+    with pytest.raises(ValueError, match="finite"):
+        DisturbanceRows("velocity", ok, 2.0, np.array([0.0, math.inf, 0.0]))
+    assert not DisturbanceRows("none", ok, 2.0, np.zeros(3)).active
 
 
 # ---------------------------------------------------------------------------------------------
@@ -498,6 +607,18 @@ def test_disturbance_rejects_non_numeric_amplitude(amplitude: object) -> None:
 def test_disturbance_rejects_bad_frequency(frequency: object) -> None:
     with pytest.raises(ValueError, match="frequency"):
         Disturbance(frequency=frequency)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("phase", [math.nan, math.inf, -math.inf, "late", None, True])
+def test_disturbance_rejects_bad_phase_naming_field_and_value(phase: object) -> None:
+    with pytest.raises(ValueError, match=rf"Disturbance\.phase.*{phase!r}"):
+        Disturbance(phase=phase)  # type: ignore[arg-type]
+
+
+def test_disturbance_phase_accepts_numpy_scalars_and_stores_a_float() -> None:
+    d = Disturbance(phase=np.float32(0.5))  # type: ignore[arg-type]
+    assert type(d.phase) is float and d.phase == 0.5
+    assert Disturbance(phase=-7).phase == -7.0
 
 
 def test_disturbance_accepts_numpy_scalars_and_stores_floats() -> None:

@@ -209,6 +209,13 @@ def test_parse_disturbance_variants() -> None:
     assert parse_disturbance({"amplitude": 0.05}) == Disturbance("velocity", (0.05, 0.05))
     assert parse_disturbance({}) == Disturbance()
     assert not parse_disturbance({"mode": "none"}).active
+    assert parse_disturbance({"phase": 1}) == Disturbance(phase=1.0)
+
+
+def test_disturbance_phase_in_a_file(tmp_path: Path) -> None:
+    path = write(tmp_path, "disturbance: {mode: torque, amplitude: 0.02, phase: 1.5}\n")
+    s = build_scenario(**load_scenario_file(path))
+    assert s.disturbance == Disturbance("torque", (0.02, 0.02), phase=1.5)
 
 
 def test_parse_disturbance_errors() -> None:
@@ -216,8 +223,10 @@ def test_parse_disturbance_errors() -> None:
         parse_disturbance("wind")
     with pytest.raises(ValueError, match="wind"):
         parse_disturbance({"mode": "wind"})
-    with pytest.raises(ValueError, match=r"unknown field 'phase'"):
-        parse_disturbance({"phase": 1.0})
+    with pytest.raises(ValueError, match=r"unknown field 'offset'.*'phase'"):
+        parse_disturbance({"offset": 1.0})
+    with pytest.raises(ValueError, match=r"Disturbance\.phase.*'late'"):
+        parse_disturbance({"phase": "late"})
     with pytest.raises(TypeError, match="disturbance"):
         parse_disturbance(0.01)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="amplitude"):

@@ -11,6 +11,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 import gym_cnc  # noqa: F401 - registers the ids
+from gym_cnc.env import TrackingEnv
 from gym_cnc.geometry import rectangle
 from gym_cnc.random_env import RandomTrackingEnv
 from gym_cnc.registration import ENV_IDS
@@ -116,6 +117,61 @@ def test_step_for_step_equal_to_single_envs(env_id: str, steps: int) -> None:
     assert counts["truncated"] >= 4, counts
     assert counts["terminated"] >= 4, counts
     assert counts["reset"] + counts["pending"] == counts["ended"], counts
+
+
+# Every option on: rows differ in disturbance phase and amplitude and in their start.
+RANDOMIZE: dict[str, Any] = {
+    "disturbance_phase": True,
+    "disturbance_scale": (0.5, 3.0),
+    "start_offset": (0.05, 0.05, 0.3),
+}
+
+
+# In torque mode the default 0.01 N·m drives a robot at rest out of the arena before the time
+# limit (its speed oscillates about a mean that the phase sets); a smaller one lets the rows at
+# rest reach it, so both kinds of episode end are compared.
+DISTURBANCES = {"velocity": "velocity", "torque": {"mode": "torque", "amplitude": 0.0005}}
+
+
+@pytest.mark.parametrize("mode", list(DISTURBANCES))
+@pytest.mark.parametrize(
+    ("env_id", "steps"),
+    [("gym_cnc/LemniscateObstacle-v0", 230), ("gym_cnc/RandomTracking-v0", 300)],
+)
+def test_randomized_step_for_step_equal_to_single_envs(env_id: str, steps: int, mode: str) -> None:
+    counts = run_side_by_side(
+        env_id,
+        len(SCALES),
+        steps,
+        seed=3,
+        action_scale=SCALES,
+        randomize=RANDOMIZE,
+        disturbance=DISTURBANCES[mode],
+    )
+    assert counts["truncated"] >= 4, counts
+    assert counts["terminated"] >= 4, counts
+    assert counts["reset"] + counts["pending"] == counts["ended"], counts
+
+
+def test_randomized_rows_draw_what_single_envs_draw() -> None:
+    n, seed = 4, 20
+    envs = TrackingVectorEnv(num_envs=n, randomize=RANDOMIZE, max_episode_steps=3)
+    singles = [TrackingEnv(randomize=RANDOMIZE) for _ in range(n)]
+    envs.reset(seed=seed)
+    for i, env in enumerate(singles):
+        env.reset(seed=seed + i)
+    for episode in range(2):
+        for i, env in enumerate(singles):
+            drawn = envs.scenario(i)
+            assert drawn.initial_pose == env.scenario.initial_pose, (episode, i)
+            assert drawn.disturbance == env.scenario.disturbance, (episode, i)
+            assert envs.task(i).initial_pose == env.task.initial_pose
+        phases = {envs.scenario(i).disturbance.phase for i in range(n)}
+        assert len(phases) == n  # the rows differ
+        for _ in range(4):  # 3 steps to the time limit, then the auto-reset
+            envs.step(np.zeros((n, 2), dtype=np.float32))
+        for env in singles:
+            env.reset()
 
 
 @pytest.mark.parametrize("terminate", [True, False])
