@@ -9,7 +9,7 @@ Scenario file (YAML; every key optional, unknown keys are errors)::
 
     control_dt: 0.5                 # Ts [s]
     trajectory:                     # a name, or a mapping with "type" and the shape's arguments
-      type: lemniscate              # lemniscate | square | circle | figure_eight | waypoints
+      type: lemniscate              # lemniscate, square, circle, figure_eight, waypoints, spiral
       duration: 50.0
     obstacles:                      # each: a list of [x, y] vertices, or a rectangle
       - [[1.2, 0.95], [1.35, 0.95], [1.35, 1.05], [1.2, 1.05]]

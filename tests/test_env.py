@@ -280,7 +280,7 @@ def test_wrong_action_shape_raises() -> None:
             },
             "initial_pose",
         ),
-        ({"trajectory": "spiral"}, "trajectory type must be one of"),
+        ({"trajectory": "hyperbola"}, "trajectory type must be one of"),
         ({"disturbance": "wind"}, "disturbance must be one of"),
         ({"render_mode": "ascii"}, "render_mode"),
         ({"sensor_range": 0.0}, "sensor_range"),
