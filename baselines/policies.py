@@ -28,7 +28,7 @@ PolicyFactory = Callable[..., Any]
 
 
 def _cognitive(env: gym.Env[Any, Any], **options: Any) -> CognitivePolicy:
-    """The cognitive controller with the corrected acceleration law (NOTES.md §4)."""
+    """The cognitive controller with the corrected acceleration law (docs/paper-notes.md §4)."""
     return CognitivePolicy(env, **{"law": "corrected", **options})
 
 

@@ -6,7 +6,7 @@ State ``(x, y, theta, v, omega)``: position of the axle centre c [m], heading fr
     x' = v cos(theta),   y' = v sin(theta),   theta' = omega
 
 Dynamics, eq. 3 with the constraint force lambda eliminated by projecting on the heading
-(``shared/paper/NOTES.md`` §1)::
+(``docs/paper-notes.md`` §1)::
 
     v'     = (tau_L + tau_R) / (M r)
     omega' = L (tau_R - tau_L) / (2 I r)
@@ -246,7 +246,7 @@ class Quadrature:
         unit, unit_w = np.polynomial.legendre.leggauss(nodes)
         h = dt / panels
         # float(): leggauss returns numpy scalars, which leaked into the float (xp=math) state
-        # through x and y and slow the single environment's hot path (shared/PERFORMANCE.md).
+        # through x and y and slow the single environment's hot path (docs/paper-notes.md §8).
         offsets = [float((p + 0.5 * (u + 1.0)) * h) for p in range(panels) for u in unit]
         weights = [float(0.5 * h * w) for _ in range(panels) for w in unit_w]
         return cls(dt=float(dt), offsets=tuple(offsets), weights=tuple(weights))
@@ -269,7 +269,7 @@ def accelerations(tau_left: Any, tau_right: Any, params: RobotParams) -> tuple[A
 
 
 def inverse_dynamics(accel_linear: Any, accel_angular: Any, params: RobotParams) -> tuple[Any, Any]:
-    """Wheel torques that produce the given accelerations (NOTES.md §1).
+    """Wheel torques that produce the given accelerations (docs/paper-notes.md §1).
 
     tau_L,R = (M r / 2) a_v ∓ (I r / L) a_omega, the inverse of :func:`accelerations`.
 

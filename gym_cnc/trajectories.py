@@ -2,7 +2,7 @@
 
 A :class:`Reference` holds, for every sample k at time t_k = k Ts, the reference pose
 (x_r, y_r, theta_r) and velocities (v_r, omega_r). Only the positions come from the shape; the
-rest follows the paper, with the corrections of ``shared/paper/NOTES.md`` §2:
+rest follows the paper, with the corrections of ``docs/paper-notes.md`` §2:
 
 * derivatives are finite differences over Ts (eqs. 7–8: "x_r' is Δx_r / Ts"); we take central
   differences (``numpy.gradient``, one-sided at the ends; second-order one-sided for the second
@@ -13,7 +13,7 @@ rest follows the paper, with the corrections of ``shared/paper/NOTES.md`` §2:
 * omega_r = (x_r' y_r'' - y_r' x_r'') / (x_r'² + y_r'²) (eq. 8, with its lost dots restored),
   0 where v_r = 0.
 
-Shapes: :func:`lemniscate` (eq. 39), :func:`square` (NOTES.md §2), :func:`circle`,
+Shapes: :func:`lemniscate` (eq. 39), :func:`square` (docs/paper-notes.md §2), :func:`circle`,
 :func:`figure_eight` (Bernoulli's lemniscate) and :func:`waypoints` (piecewise-linear through
 timed points).
 """
@@ -208,7 +208,7 @@ def _polyline_position(
 def square(
     dt: float = 0.5, side: float = 1.0, speed: float = 0.125, origin: Sequence[float] = (0.0, 0.0)
 ) -> Reference:
-    """The paper's square (NOTES.md §2): 1 m sides at 0.125 m/s, 8 s a side.
+    """The paper's square (docs/paper-notes.md §2): 1 m sides at 0.125 m/s, 8 s a side.
 
     Counter-clockwise from ``origin`` heading +x; one lap takes 4 side / speed seconds (32 s,
     65 samples at Ts = 0.5 s). The paper's robot finishes it "after 32.5 s".

@@ -433,7 +433,7 @@ def test_equal_torque_disturbance_does_not_turn_and_accelerates_by_2a_over_mr() 
         assert out[4] == plain[4]
     # At the disturbance's crest (sin(2 t) = 1), over a tiny period, dv/dt = 2 A / (M r).
     gain = 2 * amplitude / (PARAMS.mass * PARAMS.wheel_radius)
-    assert gain == pytest.approx(0.932, abs=1e-3)  # NOTES.md §1: ≈ 0.93 m/s²
+    assert gain == pytest.approx(0.932, abs=1e-3)  # docs/paper-notes.md §1: ≈ 0.93 m/s²
     tiny = 1e-6
     out = dynamics.step(state, (0.0, 0.0), math.pi / 4, PARAMS, disturbance, Quadrature.make(tiny))
     assert (out[3] - state[3]) / tiny == pytest.approx(gain, rel=1e-6)

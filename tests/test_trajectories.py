@@ -56,7 +56,8 @@ def test_lemniscate_samples_and_positions(lem: Reference) -> None:
 
 
 def test_lemniscate_speed_length_and_turn_rate_match_the_notes(lem: Reference) -> None:
-    # NOTES.md §2: speed 0.066–0.268 m/s (mean 0.178), |omega_r| <= 0.95 rad/s, length 8.89 m.
+    # docs/paper-notes.md §2: speed 0.066–0.268 m/s (mean 0.178), |omega_r| <= 0.95 rad/s, length
+    # 8.89 m.
     assert lem.v.min() == pytest.approx(0.066, abs=1e-3)
     assert lem.v.max() == pytest.approx(0.268, abs=1e-3)
     assert lem.v.mean() == pytest.approx(0.178, abs=1e-3)

@@ -8,17 +8,18 @@ Pure functions; the policy composes them.
   v_c = v_r cos e_theta + k_x e_x,  omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta.
 * :func:`command_rate` — eq. 13: the time derivative of v_c for frozen v_r, omega_r and gains.
 * :func:`pole_placement_gains` — eqs. 19–21: k* from the desired poles z_1, z_2, z_3, in the
-  form NOTES.md §4 derives (``form="derived"``, default) or as printed (``form="printed"``),
-  optionally with k_theta raised to 2 xi sqrt(k_y) (``GainDesign.lateral_damping``).
+  form docs/paper-notes.md §4 derives (``form="derived"``, default) or as printed
+  (``form="printed"``), optionally with k_theta raised to 2 xi sqrt(k_y)
+  (``GainDesign.lateral_damping``).
 * :func:`gain_gradient` — eq. 22's ∂J/∂k for J = ½ |q_r(k+1) - q_m(k+1)|², through the
   identifier's Jacobian with respect to its torque inputs (the paper does not write J out; this is
-  NOTES.md §4's most plausible reading); eqs. 23–25 then read k(k) = k*(k) + Δk(k).
+  docs/paper-notes.md §4's most plausible reading); eqs. 23–25 then read k(k) = k*(k) + Δk(k).
 * The acceleration the inverse dynamics turn into torques, three ways:
 
-  - ``"literal"``: eq. 13 alone, a = v_c' (:func:`acceleration_command`; NOTES.md §4: it cannot
-    remove a velocity offset, the robot starts at rest and lags);
-  - ``"corrected"``: NOTES.md §4's a = v_c' + (v_c - v) / t_v with v_c' from eq. 13 at the
-    measured velocities, the reference's own acceleration (v_r', omega_r') fed forward and
+  - ``"literal"``: eq. 13 alone, a = v_c' (:func:`acceleration_command`; docs/paper-notes.md §4: it
+    cannot remove a velocity offset, the robot starts at rest and lags);
+  - ``"corrected"``: docs/paper-notes.md §4's a = v_c' + (v_c - v) / t_v with v_c' from eq. 13 at
+    the measured velocities, the reference's own acceleration (v_r', omega_r') fed forward and
     t_v = Ts (:func:`acceleration_command`; the back-stepping baseline's law);
   - ``"step-ahead"``: the same correction in discrete time, a = (v_c(k+1) - v(k)) / Ts
     (:func:`step_ahead_acceleration`), with v_c(k+1) computed by eq. 12 on the *predicted*
@@ -55,9 +56,9 @@ class GainDesign:
     Attributes:
         damping: xi in (0, 1), eq. 19.
         natural_frequency: omega_n [rad/s], eq. 19. At Ts = 0.5 s the gains are stable only for
-            about 0.8–1.5 rad/s (NOTES.md §4).
+            about 0.8–1.5 rad/s (docs/paper-notes.md §4).
         dt: Ts [s].
-        form: ``"derived"`` (NOTES.md §4) or ``"printed"`` (eq. 21 as printed).
+        form: ``"derived"`` (docs/paper-notes.md §4) or ``"printed"`` (eq. 21 as printed).
         v_floor: v_r is clamped to at least this in eqs. 20–21 (k_y* grows as 1 / v_r²) [m/s].
         gain_min: every gain is kept at least this (eq. 18 requires k > 0).
         gain_max: (k_x, k_y, k_theta) upper limits.
@@ -108,7 +109,7 @@ def pole_placement_gains(
     With ``design.lateral_damping`` k_theta is raised to 2 xi sqrt(k_y) before the clamp.
 
     Eq. 20: k_x* = k_theta* = (S + 3) / (Ts (1 + v_r)), S = z_1 + z_2 + z_3.
-    Eq. 21, derived (NOTES.md §4), with P = z_1 z_2 + z_1 z_3 + z_2 z_3:
+    Eq. 21, derived (docs/paper-notes.md §4), with P = z_1 z_2 + z_1 z_3 + z_2 z_3:
     k_y* = [P - 3 - Ts² omega_r² + 2 (S + 3) - v_r ((S + 3) / (1 + v_r))²] / (Ts² v_r²);
     as printed: Ts² v_r² in place of Ts² omega_r², and Ts v_r in place of v_r.
     """

@@ -4,7 +4,7 @@ The identifier predicts the robot's next pose q_m(k+1) = (x_m, y_m, theta_m) one
 (Ts = 0.5 s) ahead from the wheel torques applied over the period and the robot's measured state.
 Every function here is pure numpy; the parameters are an immutable :class:`ElmanParams`.
 
-**Network (eqs. 4–5, ``shared/paper/NOTES.md`` §3).** With hidden size H and F = tanh (or the
+**Network (eqs. 4–5, ``docs/paper-notes.md`` §3).** With hidden size H and F = tanh (or the
 logistic sigmoid)::
 
     c(k)   = alpha c(k-1) + h(k-1)               context units, self-connection alpha (fixed)

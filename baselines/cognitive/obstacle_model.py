@@ -1,6 +1,6 @@
 """The obstacle neural network model of the cognitive layer (paper §3.2.1, eqs. 26–29).
 
-One network per convex obstacle, with one hidden neuron per polygon edge (NOTES.md §5):
+One network per convex obstacle, with one hidden neuron per polygon edge (docs/paper-notes.md §5):
 
 * eq. 26, ``IH_m = xw_m x + yw_m y + phi_m``, is positive on the inner side of edge m;
 * eq. 27, ``OH_m = f(IH_m)``;
@@ -19,9 +19,9 @@ distance over which OH_m rises from 0.27 to 0.73 is 2 p. With p = 0.01 m the ans
 cornerless polygon. The planner therefore also tests segments against the exact polygon.
 
 **Inflation.** The robot is a disc, so an obstacle is grown outward by a margin (the robot's
-half-width plus a safety margin, NOTES.md §5) before the network is built: every edge moves out by
-``inflate`` along its normal (a mitred offset, which covers the true rounded Minkowski sum and
-over-covers its corners by at most ``inflate (1/cos(a/2) - 1)`` for a turn angle a).
+half-width plus a safety margin, docs/paper-notes.md §5) before the network is built: every edge
+moves out by ``inflate`` along its normal (a mitred offset, which covers the true rounded Minkowski
+sum and over-covers its corners by at most ``inflate (1/cos(a/2) - 1)`` for a turn angle a).
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ class ObstacleNet:
     def from_vertices(
         cls, vertices: ArrayLike, p: float = 0.01, inflate: float = 0.0
     ) -> ObstacleNet:
-        """Build the network of a convex polygon (NOTES.md §5).
+        """Build the network of a convex polygon (docs/paper-notes.md §5).
 
         Args:
             vertices: (M, 2) convex polygon [m], either winding order.

@@ -13,8 +13,8 @@ thread counts or CPUs change the weights in the ~10th digit). The shipped
 velocity random walk. We excite through *velocity commands* instead: each channel
 (v, omega) holds a command level that, at every period, is redrawn uniformly in its range with
 probability ``switch_probability`` (an amplitude-modulated PRBS); the torque is the inverse
-dynamics (NOTES.md §1) of a random fraction (``tracking_gain``) of the acceleration that would
-reach the command in one period, plus a binary PRBS dither of ±``dither`` [m/s², rad/s²],
+dynamics (docs/paper-notes.md §1) of a random fraction (``tracking_gain``) of the acceleration that
+would reach the command in one period, plus a binary PRBS dither of ±``dither`` [m/s², rad/s²],
 clipped to the torque limit. v and omega then stay near ``v_range`` and ±``omega_max`` (with
 the defaults, −0.21–0.42 m/s and ±1.6 rad/s, covering the lemniscate's 0.07–0.27 m/s and
 ±0.95 rad/s), and torque and velocity are decorrelated.

@@ -144,7 +144,7 @@ def test_find_crossing_on_the_square() -> None:
 
 
 def test_find_crossing_between_samples() -> None:
-    """An obstacle thinner than the sample spacing is still found (NOTES.md §6)."""
+    """An obstacle thinner than the sample spacing is still found (docs/paper-notes.md §6)."""
     ref = square()  # 0.0625 m between samples
     thin = rectangle((0.53, 0.0), (0.03, 0.1))
     nets = build_nets([thin])

@@ -1,4 +1,5 @@
-"""The composed controllers: interface, determinism and a performance floor (NOTES.md §7)."""
+"""The composed controllers: interface, determinism and a performance floor (docs/paper-notes.md
+§7)."""
 
 from __future__ import annotations
 
@@ -62,8 +63,8 @@ def test_cognitive_replans_around_obstacle() -> None:
 
 
 def test_literal_law_cannot_take_the_square_detour() -> None:
-    """Eq. 13 as printed (NOTES.md §4) cannot remove the robot's initial command offset: it
-    drives on along y = -0.1 while the detour, planned from the robot's pose, bends down to
+    """Eq. 13 as printed (docs/paper-notes.md §4) cannot remove the robot's initial command offset:
+    it drives on along y = -0.1 while the detour, planned from the robot's pose, bends down to
     pass below the box, and it hits the box's lower edge (y = -0.05) before reaching it."""
     env = gym.make("gym_cnc/SquareObstacle-v0")
     policy = make_policy("cognitive-literal", env)
