@@ -1,33 +1,43 @@
 """Compare every controller on every scenario: ``python -m baselines.compare``.
 
-Runs each (policy, scenario, seed) episode (:mod:`baselines.comparison.jobs`) on the paper's
-four scenarios and a generalisation set (:mod:`baselines.comparison.scenarios`, where the rule
-for which RL model runs where is given), in parallel over the machine's cores, and writes into
-``--out`` (default ``results/``):
+Runs each (policy, scenario, training seed, episode seed) episode
+(:mod:`baselines.comparison.jobs`) on the dev and test scenarios
+(:mod:`baselines.comparison.scenarios`, where the splits, the randomised episodes and the rule
+for which RL model runs where are given), in parallel over the machine's cores with a progress
+bar, and writes into ``--out`` (default ``results/``; ``results/quick/`` with ``--quick``):
 
-* ``table.md``: the paper's Table 1 beside ours, a ranking, and per scenario a row per policy
-  (MSE x, y, θ as mean ± std over seeds, completed and collided seeds, clearance, RMS torque,
-  smoothness);
-* ``results.csv`` (one line per scenario × policy) and ``results.json`` (the same, the ranking
-  and every episode's metrics);
-* ``timing.md`` and ``timing.csv``: compute time per step and wall times;
-* ``figures/<scenario>.png`` for each paper scenario: every controller's path, error,
-  velocities and torques for the first seed.
+* ``table.md``: the protocol, what each controller is given, the aggregate over the test
+  scenarios (IQM of the position RMSE and the share completed, with stratified bootstrap
+  intervals), the paper's Table 1 beside ours, and per scenario a row per policy (MSE x, y, θ
+  over the completed episodes with 95 % intervals, completed / collided / left-arena counts,
+  clearance, RMS torque, smoothness), test first, then dev;
+* ``episodes.csv``: one row per episode (policy, scenario, split, train_seed, episode_seed,
+  the metrics); ``python -m baselines.evaluate --policy P --scenario S --seed E
+  [--train-seed K]`` reruns any row alone and gives the same numbers;
+* ``summary.json``: the rows, the aggregates and the ranking with their intervals;
+* ``figures/aggregate.png`` and ``figures/<scenario>-paper.png`` for the exact paper episodes:
+  every controller's path, error, velocities and torques;
+* ``timing.md``: compute time per step and wall times (not reproducible, so not part of the
+  committed results: ``.gitignore`` names it).
 
-The same seeds give byte-identical ``table.md``, ``results.csv``, ``results.json`` and figures
-(for the same library versions), whatever ``--workers`` and ``--out``; the timing files differ
-from run to run. ``--quick`` runs 2 seeds on the paper scenarios and four generalisation ones.
+The same command gives byte-identical ``table.md``, ``episodes.csv``, ``summary.json`` and
+figures (for the same library versions), whatever ``--workers``. The output directory is checked
+for writability before any episode runs; every file is written to a temporary name and renamed.
 
 Examples::
 
-    python -m baselines.compare                      # everything shipped, 5 seeds
-    python -m baselines.compare --quick
-    python -m baselines.compare --policies cognitive backstepping --scenarios paper --seeds 3
+    python -m baselines.compare                      # every shipped controller, dev and test
+    python -m baselines.compare --quick              # a few scenarios, 3 episodes: results/quick
+    python -m baselines.compare --policies cognitive backstepping --scenarios paper
+    python -m baselines.compare --list-scenarios     # name, split and what differs
     python -m baselines.compare --readme README.md   # also refresh the README's results
 
 With ``--readme FILE`` the block of ``FILE`` between the lines ``<!-- compare:begin -->`` and
-``<!-- compare:end -->`` is replaced by the command, Table 1 beside ours, the ranking, the paper
-scenarios' rows and a figure; the rest of the file is left as it is.
+``<!-- compare:end -->`` is replaced by the command, the protocol, the aggregate, Table 1
+beside ours and the paper scenarios' rows; the rest of the file is left as it is. The default
+run and ``--quick`` also set their line of the block between ``<!-- compare-timing:begin -->``
+and ``<!-- compare-timing:end -->`` (episodes and wall time); ``--quick --readme`` changes
+only that line, never the results.
 """
 
 from __future__ import annotations
@@ -51,14 +61,22 @@ from baselines.comparison.jobs import (
     JobResult,
     known_policy,
     missing_models,
+    policy_train_seeds,
     rl_algo,
     run_job,
+    trained_on,
 )
-from baselines.comparison.scenarios import SCENARIO_GROUPS, SCENARIOS, select_scenarios
+from baselines.comparison.scenarios import (
+    QUICK_EPISODES,
+    SCENARIO_GROUPS,
+    SCENARIOS,
+    scenario_table,
+    select_scenarios,
+)
+from baselines.files import check_writable
 from baselines.policies import POLICIES
 
-DEFAULT_SEEDS = 5
-QUICK_SEEDS = 2
+QUICK_OUT = "results/quick"
 POLICY_GROUPS: dict[str, tuple[str, ...]] = {
     "all": tuple(POLICIES),
     "scripted": SCRIPTED,
@@ -74,26 +92,26 @@ class Args:
     """Policy names or groups (all, scripted, rl); default: the scripted ones and every RL
     policy whose models are shipped (the others are skipped, and the table says so)."""
     scenarios: tuple[str, ...] = ()
-    """Scenario names or groups (all, paper, generalisation, quick); default: all (quick with
-    --quick)."""
-    seeds: int | None = None
-    """Number of seeds, first_seed, first_seed + 1, ...; default 5 (2 with --quick)."""
-    first_seed: int = 0
-    """The first seed."""
+    """Scenario names or groups (all, dev, test, paper, generalisation, quick); default: all
+    (quick with --quick)."""
+    episodes: int | None = None
+    """At most this many episodes per scenario (its first seeds); default: every one (10, the
+    exact paper episodes 1; 3 with --quick)."""
     quick: bool = False
-    """A few minutes: 2 seeds, the paper scenarios and four generalisation ones."""
+    """About a minute: the quick scenarios, 3 episodes each, into results/quick."""
     workers: int | None = None
     """Worker processes; default os.cpu_count(); 1 runs everything in this process."""
-    out: str = "results"
-    """Output folder."""
+    out: str | None = None
+    """Output folder; default results (results/quick with --quick)."""
     figures: bool = True
-    """Draw the figures of the paper scenarios."""
+    """Draw the aggregate figure and those of the exact paper episodes."""
     progress: bool = True
     """Show a progress bar."""
     readme: str | None = None
     """Also rewrite the results block of this Markdown file (between
-    ``report.README_BEGIN`` and ``report.README_END``): Table 1 beside ours, the ranking, the
-    paper scenarios' rows and a figure."""
+    ``report.README_BEGIN`` and ``report.README_END``)."""
+    list_scenarios: bool = False
+    """Print every scenario (name, split, kind, episodes, what differs) and exit."""
 
 
 def _names(values: list[str] | None) -> tuple[str, ...]:
@@ -109,26 +127,25 @@ def parse_args(argv: list[str] | None = None) -> Args:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=(
             f"policies: {', '.join(POLICIES)} (groups: {', '.join(POLICY_GROUPS)})\n"
-            f"scenarios: {', '.join(SCENARIOS)} (groups: {', '.join(SCENARIO_GROUPS)})"
+            f"scenarios: see --list-scenarios (groups: {', '.join(SCENARIO_GROUPS)})"
         ),
     )
-    docs = {
-        "policies": "policy names or groups (space or comma separated)",
-        "scenarios": "scenario names or groups (space or comma separated)",
-        "seeds": f"number of seeds (default {DEFAULT_SEEDS}, {QUICK_SEEDS} with --quick)",
-        "first_seed": "first seed (default 0)",
-        "workers": "worker processes (default: os.cpu_count())",
-        "out": "output folder (default results)",
-    }
-    parser.add_argument("--policies", nargs="+", help=docs["policies"])
-    parser.add_argument("--scenarios", nargs="+", help=docs["scenarios"])
-    parser.add_argument("--seeds", type=int, help=docs["seeds"])
-    parser.add_argument("--first-seed", type=int, default=0, help=docs["first_seed"])
     parser.add_argument(
-        "--quick", action="store_true", help="2 seeds; paper scenarios and 4 others"
+        "--policies", nargs="+", help="policy names or groups (space or comma separated)"
     )
-    parser.add_argument("--workers", type=int, help=docs["workers"])
-    parser.add_argument("--out", default="results", help=docs["out"])
+    parser.add_argument(
+        "--scenarios", nargs="+", help="scenario names or groups (space or comma separated)"
+    )
+    parser.add_argument(
+        "--episodes", type=int, help="at most this many episodes per scenario (default: all)"
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"quick scenarios, {QUICK_EPISODES} episodes each, into {QUICK_OUT}",
+    )
+    parser.add_argument("--workers", type=int, help="worker processes (default: os.cpu_count())")
+    parser.add_argument("--out", help=f"output folder (default results, {QUICK_OUT} with --quick)")
     parser.add_argument("--no-figures", dest="figures", action="store_false", help="no figures")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no bar")
     parser.add_argument(
@@ -136,18 +153,21 @@ def parse_args(argv: list[str] | None = None) -> Args:
         metavar="FILE",
         help="also rewrite the results block of this Markdown file (e.g. README.md)",
     )
+    parser.add_argument(
+        "--list-scenarios", action="store_true", help="print every scenario and its split, exit"
+    )
     ns = parser.parse_args(argv)
     return Args(
         policies=_names(ns.policies),
         scenarios=_names(ns.scenarios),
-        seeds=ns.seeds,
-        first_seed=ns.first_seed,
+        episodes=ns.episodes,
         quick=ns.quick,
         workers=ns.workers,
         out=ns.out,
         figures=ns.figures,
         progress=ns.progress,
         readme=ns.readme,
+        list_scenarios=ns.list_scenarios,
     )
 
 
@@ -183,7 +203,7 @@ def select_policies(
     return tuple(p for p in POLICIES if p in chosen), {}
 
 
-def command_line(args: Args, seeds: int) -> str:
+def command_line(args: Args) -> str:
     """The command that reproduces the tables (no --workers, --out: they change nothing)."""
     parts = ["python -m baselines.compare"]
     if args.quick:
@@ -192,11 +212,28 @@ def command_line(args: Args, seeds: int) -> str:
         parts.append("--policies " + " ".join(args.policies))
     if args.scenarios:
         parts.append("--scenarios " + " ".join(args.scenarios))
-    if args.seeds is not None:
-        parts.append(f"--seeds {seeds}")
-    if args.first_seed:
-        parts.append(f"--first-seed {args.first_seed}")
+    if args.episodes is not None:
+        parts.append(f"--episodes {args.episodes}")
     return " ".join(parts)
+
+
+def make_jobs(
+    policies: tuple[str, ...], scenarios: tuple[str, ...], episodes: int | None, figures: bool
+) -> list[Job]:
+    """Every (policy, scenario, training seed, episode seed) of the run, scenario by scenario.
+
+    The figures keep the exact paper episodes of each policy's first training seed.
+    """
+    jobs = []
+    for name in scenarios:
+        spec = SCENARIOS[name]
+        seeds = spec.seeds[:episodes] if episodes is not None else spec.seeds
+        for policy in policies:
+            train_seeds = policy_train_seeds(policy, trained_on(policy, spec))
+            for train_seed in train_seeds:
+                keep = figures and spec.exact and train_seed == train_seeds[0]
+                jobs += [Job(policy, name, e, train_seed, keep) for e in seeds]
+    return jobs
 
 
 def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[JobResult]:
@@ -220,18 +257,17 @@ def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[JobRe
     return [r for r in results if r is not None]
 
 
-def _notes(
-    results: list[JobResult], skipped: dict[str, list[str]], seeds: tuple[int, ...]
-) -> list[str]:
+def _notes(results: list[JobResult], skipped: dict[str, list[str]]) -> list[str]:
     notes = [
-        f"- Seeds {seeds[0]}–{seeds[-1]}: each is the reset seed and the cognitive policies' PSO"
-        " seed; std is the sample standard deviation over the seeds.",
-        "- MSE is eq. 41 against the environment's reference, over the samples the episode ran:"
-        " read it with *completed* (reached the end) and *collided*.",
-        "- RL models: `ppo`, `sac`, `td3` use the model trained on the paper scenario (the one a"
-        " generalisation scenario derives from, column *model*); `*-random` the one trained on"
-        " `gym_cnc/RandomTracking-v0`.",
-        "- Min clearance is the worst over the seeds; smoothness is Σ|τ(k) - τ(k-1)|².",
+        "- Episode seed E is the `env.reset(seed=E)` seed and the cognitive policies' PSO seed;"
+        " `episodes.csv` has one row per episode, and `python -m baselines.evaluate --policy P"
+        " --scenario S --seed E [--train-seed K]` reruns it.",
+        "- RL models: `ppo`, `sac`, `td3` use the model trained on the registered id the"
+        " scenario derives from (column *model*); `*-random` the one trained on"
+        " `gym_cnc/RandomTracking-v0`. The count in brackets is the number of training seeds"
+        " pooled in the row.",
+        "- Min clearance is the worst over the episodes (negative: inside the obstacle);"
+        " smoothness is Σ|τ(k) - τ(k-1)|².",
     ]
     for policy, ids in skipped.items():
         notes.append(f"- Skipped `{policy}`: no shipped model trained on {', '.join(ids)}.")
@@ -239,92 +275,119 @@ def _notes(
     for r in results:
         if r.replan is not None and r.replan != "ok":
             failures.setdefault((r.job.policy, r.job.scenario), []).append(r)
-    for (policy, scenario), runs in failures.items():
-        which = ", ".join(str(r.job.seed) for r in runs)
+    for (policy, name), runs in failures.items():
+        which = ", ".join(str(r.job.episode_seed) for r in runs)
         notes.append(
-            f"- Re-planning failed for `{policy}` on {scenario}, seed(s) {which}; it followed its"
-            f" fallback, stopping short of the obstacle ({runs[0].replan})."
+            f"- Re-planning failed for `{policy}` on {name}, episode seed(s) {which}; it followed"
+            f" its fallback, stopping short of the obstacle ({runs[0].replan})."
         )
     return notes
 
 
+def _scenario_record(name: str) -> dict[str, Any]:
+    spec = SCENARIOS[name]
+    return {
+        "name": name,
+        "split": spec.split,
+        "kind": spec.kind,
+        "env_id": spec.env_id,
+        "base": spec.base,
+        "description": spec.description,
+        "episode_seeds": list(spec.seeds),
+        "randomize": spec.randomize,
+    }
+
+
 def main(args: Args) -> dict[str, Any]:
-    """Run the comparison and write its files; returns the summary rows and the ranking.
+    """Run the comparison and write its files; returns the rows, aggregates and ranking.
 
     Raises:
         ValueError: unknown policy or scenario names (listing the valid ones), a policy asked for
-            whose model is missing, seeds or workers < 1.
+            whose model is missing, episodes or workers < 1, an output directory that cannot be
+            written, a README without the markers.
     """
+    if args.list_scenarios:
+        print("\n".join(scenario_table()))
+        return {}
     start = time.perf_counter()
-    n_seeds = args.seeds if args.seeds is not None else QUICK_SEEDS if args.quick else DEFAULT_SEEDS
-    if n_seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {n_seeds}")
+    episodes = (
+        args.episodes if args.episodes is not None else QUICK_EPISODES if args.quick else None
+    )
+    if episodes is not None and episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    if args.readme is not None:
-        report.readme_markers(Path(args.readme))  # fail before the episodes, not after
     scenarios = select_scenarios(args.scenarios or (("quick",) if args.quick else ("all",)))
     policies, skipped = select_policies(args.policies, scenarios)
-    seeds = tuple(range(args.first_seed, args.first_seed + n_seeds))
-    jobs = [
-        Job(p, s, seed, keep_episode=args.figures and SCENARIOS[s].paper and seed == seeds[0])
-        for s in scenarios
-        for p in policies
-        for seed in seeds
-    ]
+    # Fail before the episodes, not after: the README's markers and the output folder.
+    if args.readme is not None:
+        report.readme_markers(Path(args.readme))
+    out = check_writable(args.out or (QUICK_OUT if args.quick else "results"))
+    jobs = make_jobs(policies, scenarios, episodes, args.figures)
     for policy, ids in skipped.items():
         print(f"skipping {policy}: no shipped model trained on {', '.join(ids)}", file=sys.stderr)
     results = run_jobs(jobs, min(workers, len(jobs)), args.progress)
 
     rows = summary.summarise(results, policies, scenarios)
-    ranking = summary.rank(rows, policies)
-    command = command_line(args, n_seeds)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    scored = tuple(s for s in scenarios if SCENARIOS[s].split == "test" and not SCENARIOS[s].exact)
+    aggregates = summary.aggregate(results, policies, scored)
+    ranking = summary.rank([r for r in rows if r["scenario"] in scored], policies)
+    command = command_line(args)
+    figure_paths: list[Path] = []
+    if args.figures:
+        from baselines.comparison import figures
+
+        if aggregates:
+            title = f"{len(scored)} randomised test scenarios, 95 % stratified bootstrap intervals"
+            figure_paths.append(
+                figures.write_aggregate_figure(out / "figures" / "aggregate.png", aggregates, title)
+            )
+        figure_paths += figures.write_figures(out / "figures", results, policies)
     header = [
         "# Controller comparison",
         "",
-        f"Generated by `{command}`: {len(policies)} policies × {len(scenarios)} scenarios ×"
-        f" {len(seeds)} seeds. The scenarios, and which RL model runs where, are defined in"
-        " `baselines/comparison/scenarios.py`. Compute time per step is wall-clock time, which"
-        " no two runs repeat, so it is in [timing.md](timing.md); the same command reproduces"
-        " every number of this file, results.csv and results.json byte for byte.",
+        f"Generated by `{command}`: {len(policies)} policies × {len(scenarios)} scenarios,"
+        f" {len(jobs)} episodes. The scenarios, their splits and which RL model runs where are"
+        " defined in `baselines/comparison/scenarios.py`. Compute times are in timing.md (they"
+        " differ from run to run); the same command reproduces every number of this file,"
+        " episodes.csv and summary.json byte for byte.",
     ]
-    drawn = [s for s in scenarios if SCENARIOS[s].paper] if args.figures else []
-    if drawn:
-        links = ", ".join(f"[{s}](figures/{s}.png)" for s in drawn)
-        header += ["", f"Figures (seed {seeds[0]}, every policy overlaid): {links}."]
-    report.write_table(out / "table.md", rows, ranking, header, _notes(results, skipped, seeds))
-    report.write_csv(out / "results.csv", rows)
+    if len(figure_paths) > 1:
+        links = ", ".join(f"[{p.stem}](figures/{p.name})" for p in figure_paths[1:])
+        header += ["", f"Figures of the exact paper episodes, every policy overlaid: {links}."]
+    aggregate_link = "figures/aggregate.png" if aggregates and args.figures else None
+    report.write_table(
+        out / "table.md",
+        header,
+        rows,
+        aggregates,
+        ranking,
+        policies,
+        _notes(results, skipped),
+        aggregate_link,
+    )
+    report.write_episodes(out / "episodes.csv", report.episode_rows(results))
     report.write_json(
-        out / "results.json",
+        out / "summary.json",
         {
             "command": command,
-            "seeds": list(seeds),
             "policies": list(policies),
             "skipped": skipped,
-            "scenarios": [
-                {
-                    "name": s,
-                    "group": "paper" if SCENARIOS[s].paper else "generalisation",
-                    "env_id": SCENARIOS[s].env_id,
-                    "base": SCENARIOS[s].base,
-                    "description": SCENARIOS[s].description,
-                }
-                for s in scenarios
-            ],
+            "scenarios": [_scenario_record(s) for s in scenarios],
+            "aggregate_scenarios": list(scored),
             "paper_table1": report.PAPER_TABLE1,
-            "summary": rows,
+            "statistics": {
+                "confidence": summary.CONFIDENCE,
+                "resamples": summary.RESAMPLES,
+                "bootstrap_seed": summary.BOOTSTRAP_SEED,
+                "failure_rmse": summary.FAILURE_RMSE,
+            },
+            "aggregates": aggregates,
             "ranking": ranking,
-            "episodes": report.episode_records(results),
+            "rows": rows,
         },
     )
-    figures = []
-    if args.figures:
-        from baselines.comparison.figures import write_figures
-
-        figures = write_figures(out / "figures", results, policies)
     elapsed = time.perf_counter() - start
     timing_header = [
         "# Compute time",
@@ -332,31 +395,44 @@ def main(args: Args) -> dict[str, Any]:
         f"`{command}` took {elapsed:.0f} s with {min(workers, len(jobs))} worker(s) on"
         f" {os.cpu_count()} CPU(s). Wall-clock times: they differ from run to run.",
     ]
-    report.write_timing(out, results, policies, scenarios, timing_header)
-    if args.readme is not None:
+    report.write_timing(out / "timing.md", results, policies, timing_header)
+    quick_default = command == "python -m baselines.compare --quick"
+    if args.readme is not None and command in ("python -m baselines.compare", quick_default):
+        cost = f"{len(jobs)} episodes in {elapsed:.0f} s on {os.cpu_count()} CPU(s) (last run)"
+        report.update_timing(Path(args.readme), command, cost)
+    if args.readme is not None and not quick_default:
         readme = Path(args.readme)
         here = readme.resolve().parent
-        figure = next((out / "figures" / f"{s}.png" for s in drawn if "obstacle" in s), None)
+        shown = [p for p in figure_paths if p.stem in ("aggregate", "lemniscate-obstacle-paper")]
         report.update_readme(
             readme,
             report.readme_lines(
                 rows,
+                aggregates,
                 ranking,
+                policies,
                 command,
                 Path(os.path.relpath(out.resolve() / "table.md", here)),
-                None if figure is None else Path(os.path.relpath(figure.resolve(), here)),
+                [Path(os.path.relpath(p.resolve(), here)) for p in shown],
             ),
         )
 
-    print("\n".join(report.ranking_table(ranking)))
     caught = sorted({w for r in results for w in r.warnings})
     if caught:
         print(f"{len(caught)} distinct warning(s) during the episodes:", file=sys.stderr)
         for w in caught:
             print(f"  {w}", file=sys.stderr)
-    print(f"wrote {out}/table.md, results.csv, results.json, timing.md, {len(figures)} figure(s)")
+    print("\n".join(report.aggregate_lines(aggregates, ranking, None)[2:]))
+    written = "table.md, episodes.csv, summary.json, timing.md"
+    print(f"wrote {out}/: {written} and {len(figure_paths)} figure(s)")
     print(f"{len(jobs)} episodes in {elapsed:.1f} s")
-    return {"rows": rows, "ranking": ranking, "skipped": skipped, "elapsed_s": elapsed}
+    return {
+        "rows": rows,
+        "aggregates": aggregates,
+        "ranking": ranking,
+        "skipped": skipped,
+        "elapsed_s": elapsed,
+    }
 
 
 if __name__ == "__main__":

@@ -2,7 +2,13 @@
 
 Prints the mean of :func:`gym_cnc.evaluation.metrics` over the episodes (eq. 41's MSE per
 component against the environment's reference and, for re-planning policies, against the
-re-planned one), optionally writes them as JSON and the first episode's trajectory as CSV.
+re-planned path as planned), optionally writes them as JSON and the first episode's trajectory
+as CSV.
+
+``--scenario NAME`` runs a scenario of the comparison instead of a registered id
+(``python -m baselines.compare --list-scenarios``), with its RL model rule and episode seed:
+``--policy P --scenario S --seed E [--train-seed K] --json F`` reruns exactly the row
+(P, S, K, E) of the comparison's ``episodes.csv`` and writes the same numbers.
 """
 
 from __future__ import annotations
@@ -19,7 +25,10 @@ import gymnasium as gym
 import numpy as np
 
 import gym_cnc  # noqa: F401  (registers the ids)
+from baselines import files
 from baselines.cognitive.policy import CognitivePolicy
+from baselines.comparison.jobs import build_policy, planned_reference, policy_options, rl_algo
+from baselines.comparison.scenarios import ComparisonScenario, scenario
 from baselines.policies import POLICIES, make_policy
 from baselines.rl.hyperparams import ALGOS
 from gym_cnc.evaluation import Episode, metrics, rollout
@@ -46,15 +55,24 @@ class Args:
     model: str | None = None
     """For ``ppo``, ``sac``, ``td3``: a model directory written by ``train.py`` (its
     ``--run-dir``) instead of the shipped model."""
+    scenario: str | None = None
+    """A comparison scenario (``baselines.comparison.scenarios``) instead of ``--env``."""
+    train_seed: int | None = None
+    """For the RL policies: the shipped model of this training seed (default: the default one)."""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
     """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.evaluate",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     for field in dataclasses.fields(Args):
         default = field.default
-        kind = int if isinstance(default, int) else str
-        parser.add_argument(f"--{field.name}", type=kind, default=default)
+        kind = int if isinstance(default, int) or field.name == "train_seed" else str
+        flag = f"--{field.name.replace('_', '-')}"
+        parser.add_argument(flag, dest=field.name, type=kind, default=default)
     return Args(**vars(parser.parse_args(argv)))
 
 
@@ -84,50 +102,73 @@ def write_trajectory(path: str | Path, episode: Episode, replanned: Reference | 
 
 def _table(mean: dict[str, float], args: Args) -> str:
     lines = [
-        f"policy {args.policy} on {args.env}, {args.episodes} episode(s), seed {args.seed}",
+        f"policy {args.policy} on {args.scenario or args.env}, {args.episodes} episode(s),"
+        f" seed {args.seed}",
         f"{'metric':<24}{'mean':>14}",
     ]
     lines += [f"{key:<24}{value:>14.6g}" for key, value in mean.items()]
     return "\n".join(lines)
 
 
+def _environment(args: Args) -> tuple[gym.Env[Any, Any], ComparisonScenario | None]:
+    if args.scenario is None:
+        return gym.make(args.env), None
+    spec = scenario(args.scenario)
+    return spec.make_env(), spec
+
+
 def main(args: Args) -> dict[str, Any]:
-    """Run the evaluation; returns ``{"mean": ..., "episodes": [...]}``."""
+    """Run the evaluation; returns ``{"mean": ..., "episodes": [...]}``.
+
+    Raises:
+        ValueError: an unknown policy or scenario, episodes < 1, ``--model`` or
+            ``--train-seed`` for a scripted policy, a missing model directory or seed.
+    """
     if args.policy not in POLICIES:
         raise ValueError(
             f"unknown policy {args.policy!r}; valid names: {', '.join(sorted(POLICIES))}"
         )
     if args.episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {args.episodes}")
+    rl = rl_algo(args.policy) is not None
     if args.model is not None and args.policy not in ALGOS:
         raise ValueError(
             f"--model is for the RL policies ({', '.join(ALGOS)}), not {args.policy!r}"
         )
+    if args.train_seed is not None and not rl:
+        raise ValueError(f"--train-seed is for the RL policies, not {args.policy!r}")
     if args.model is not None and not Path(args.model).is_dir():
         raise ValueError(f"--model {args.model!r} is not a directory (a train.py run directory)")
-    env = gym.make(args.env)
-    options: dict[str, Any] = {"seed": args.seed} if args.policy.startswith("cognitive") else {}
-    if args.model is not None:
-        options["path"] = args.model
-    policy = make_policy(args.policy, env, **options)
+    env, spec = _environment(args)
     per_episode: list[dict[str, float]] = []
+    policy: Any = None
     for i in range(args.episodes):
-        if isinstance(policy, CognitivePolicy):
-            policy.seed = args.seed + i  # as in the comparison: episode i's PSO seed is seed + i
-        episode = rollout(env, policy, seed=args.seed + i)
-        replanned = getattr(policy, "reference", None)
-        if replanned is env.unwrapped.task.reference:  # type: ignore[attr-defined]
-            replanned = None
-        per_episode.append(metrics(episode, replanned))
+        seed = args.seed + i  # as in the comparison: episode i's PSO seed is its reset seed
+        if spec is not None and args.model is None:
+            policy = build_policy(args.policy, spec, env, seed, args.train_seed)
+        elif policy is None or isinstance(policy, CognitivePolicy):
+            options: dict[str, Any] = policy_options(args.policy, seed)
+            if args.model is not None:
+                options["path"] = args.model
+            elif args.train_seed is not None:
+                options["train_seed"] = args.train_seed
+            policy = make_policy(args.policy, env, **options)
+        episode = rollout(env, policy, seed=seed)
+        original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+        planned = planned_reference(policy, original)
+        values = metrics(episode, planned)
+        values.pop("median_compute_s")  # wall clock: the comparison keeps it apart too
+        per_episode.append(values)
         if i == 0 and args.trajectory:
-            write_trajectory(args.trajectory, episode, replanned)
+            followed = getattr(policy, "reference", None)
+            write_trajectory(args.trajectory, episode, None if followed is original else followed)
     env.close()
     keys = per_episode[0].keys()
     mean = {k: float(np.mean([m[k] for m in per_episode if k in m])) for k in keys}
     print(_table(mean, args))
     result = {"args": dataclasses.asdict(args), "mean": mean, "episodes": per_episode}
     if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2, allow_nan=True))
+        files.write_text(args.json, json.dumps(result, indent=2, allow_nan=True) + "\n")
     return result
 
 

@@ -1,8 +1,7 @@
-"""The comparison command: quick mode, table contents, direct re-evaluation, reproducibility."""
+"""The comparison command: splits, files, reruns of single rows, statistics, reproducibility."""
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -13,26 +12,32 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401
-from baselines import make_policy
-from baselines.cognitive.policy import CognitivePolicy
-from baselines.compare import Args, main, parse_args, select_policies
-from baselines.comparison import report, scenarios, summary
-from baselines.comparison.jobs import SCRIPTED, model_available
+from baselines import compare, make_policy
+from baselines.compare import QUICK_OUT, Args, main, parse_args, select_policies
+from baselines.comparison import jobs, report, summary
+from baselines.comparison.jobs import SCRIPTED
 from baselines.comparison.scenarios import (
-    GENERALISATION_SCENARIOS,
+    DEV_SCENARIOS,
     PAPER_SCENARIOS,
+    QUICK_EPISODES,
     QUICK_SCENARIOS,
     SCENARIOS,
+    TEST_SCENARIOS,
+    scenario_table,
+    select_scenarios,
 )
-from baselines.rl.hyperparams import ALGOS
+from baselines.rl import policy as rl
 from gym_cnc.evaluation import metrics, rollout
 from gym_cnc.registration import PAPER_ENV_IDS
 
-DETERMINISTIC_FILES = ("table.md", "results.csv", "results.json")
+DETERMINISTIC_FILES = ("table.md", "episodes.csv", "summary.json")
+ROOT = Path(__file__).resolve().parent.parent
 
 
-def _quick(out: Path, workers: int = 1) -> dict[str, Any]:
-    return main(Args(quick=True, policies=SCRIPTED, workers=workers, out=str(out), progress=False))
+def _quick(out: Path, workers: int = 1, **kwargs: Any) -> dict[str, Any]:
+    return main(
+        Args(quick=True, policies=SCRIPTED, workers=workers, out=str(out), progress=False, **kwargs)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -42,84 +47,190 @@ def quick_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def _direct(policy: str, scenario: str, seed: int) -> dict[str, float]:
-    """rollout + metrics, built here without the comparison's job code."""
+def _direct(policy: str, scenario: str, episode_seed: int, train_seed: str) -> dict[str, float]:
+    """One episode through the public API only: gym.make, make_policy, env.reset(seed=...)."""
     spec = SCENARIOS[scenario]
-    env = gym.make(spec.base) if spec.paper else gym.make(spec.env_id, **spec.env_kwargs(seed))
-    options = {"seed": seed} if policy.startswith("cognitive") else {}
-    if policy not in SCRIPTED and not policy.endswith("-random"):
-        options = {"trained_on": spec.base}  # the model of the paper scenario it derives from
+    env = gym.make(spec.env_id, **spec.env_kwargs())
+    options: dict[str, Any] = {"seed": episode_seed} if policy.startswith("cognitive") else {}
+    if jobs.rl_algo(policy) is not None:
+        options = {"train_seed": int(train_seed)}
+        if not policy.endswith("-random"):
+            options["trained_on"] = spec.base  # the model of the id the scenario derives from
     agent = make_policy(policy, env, **options)
-    episode = rollout(env, agent, seed=seed)
-    followed = agent.reference if isinstance(agent, CognitivePolicy) else None
-    values = metrics(episode, followed)
-    values.pop("median_compute_s")
+    episode = rollout(env, agent, seed=episode_seed)
     env.close()
-    return values
+    return metrics(episode)
 
 
-def _table_rows(table: str, scenario: str) -> dict[str, list[str]]:
-    """The cells of each policy's row in the section of ``scenario``."""
-    section = table.split(f"### {scenario} (", 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
-    rows = [line for line in section.splitlines() if line.startswith("| ")][1:]
-    cells = [[c.strip() for c in line.strip("|").split("|")] for line in rows]
-    return {c[0]: c for c in cells}
+def _float(cell: str) -> float | None:
+    return None if cell == "" else float(cell)
+
+
+def _assert_row_reruns(row: dict[str, str]) -> None:
+    values = _direct(row["policy"], row["scenario"], int(row["episode_seed"]), row["train_seed"])
+    for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque", "steps"):
+        assert _float(row[key]) == values[key], (row["policy"], row["scenario"], key)
+    assert row["completed"] == str(int(summary.completed(values)))
+
+
+def test_every_scenario_is_in_one_split_and_test_never_tunes() -> None:
+    assert set(DEV_SCENARIOS).isdisjoint(TEST_SCENARIOS)
+    assert set(DEV_SCENARIOS) | set(TEST_SCENARIOS) == set(SCENARIOS)
+    for name, spec in SCENARIOS.items():
+        assert spec.split in ("dev", "test"), name
+        assert spec.base in PAPER_ENV_IDS, name
+        if spec.exact:
+            assert spec.split == "test" and spec.seeds == (0,), name
+        else:
+            assert len(spec.seeds) >= 10 and spec.env_kwargs()["randomize"], name
+    dev_seeds = {e for n in DEV_SCENARIOS for e in SCENARIOS[n].seeds}
+    test_seeds = {e for n in TEST_SCENARIOS for e in SCENARIOS[n].seeds}
+    assert dev_seeds.isdisjoint(test_seeds)
+    # The paper's four, randomised and exact, are test; dev holds no paper scenario.
+    for base in PAPER_ENV_IDS:
+        paper = [s for s in SCENARIOS.values() if s.paper and s.base == base]
+        assert {s.split for s in paper} == {"test"} and {s.exact for s in paper} == {True, False}
+    assert not any(SCENARIOS[n].paper for n in DEV_SCENARIOS)
+    # Test's generalisation set differs from dev in kind: shapes dev never has, and more.
+    test_shapes = {
+        s.kwargs["trajectory"]["type"]
+        for s in SCENARIOS.values()
+        if s.split == "test" and isinstance(s.kwargs.get("trajectory"), dict)
+    }
+    assert {"circle", "figure_eight", "spiral", "waypoints"} <= test_shapes
+    assert max(len(SCENARIOS[n].kwargs.get("obstacles", [])) for n in TEST_SCENARIOS) == 3
+    assert max(len(SCENARIOS[n].kwargs.get("obstacles", [])) for n in DEV_SCENARIOS) == 1
+
+
+def test_no_shipped_model_was_selected_on_a_test_scenario() -> None:
+    for meta_file in sorted(rl.MODELS_DIR.glob("*/*/**/metadata.json")):
+        meta = json.loads(meta_file.read_text())
+        if meta["run"].get("keep", "last") == "best":
+            assert meta["run"].get("eval_on") == "dev", meta_file
+            assert meta["selected_on"], meta_file
+            assert set(meta["selected_on"]) <= set(DEV_SCENARIOS), meta_file
+        for name in meta.get("selected_on") or ():
+            assert SCENARIOS[name].split == "dev", (meta_file, name)
+
+
+def test_list_scenarios_names_split_and_difference(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(parse_args(["--list-scenarios"])) == {}
+    printed = capsys.readouterr().out
+    for name, spec in SCENARIOS.items():
+        line = next(x for x in printed.splitlines() if x.startswith(f"| {name} |"))
+        assert f"| {spec.split} |" in line and spec.description in line
+    assert printed.splitlines() == scenario_table()
 
 
 def test_quick_mode_writes_every_file(quick_run: Path) -> None:
-    for name in (*DETERMINISTIC_FILES, "timing.md", "timing.csv"):
+    for name in (*DETERMINISTIC_FILES, "timing.md"):
         assert (quick_run / name).stat().st_size > 0, name
     figures = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
-    assert figures == sorted(f"{s}.png" for s in PAPER_SCENARIOS)
+    exact = [s for s in QUICK_SCENARIOS if SCENARIOS[s].exact]
+    assert figures == sorted(["aggregate.png", *(f"{s}.png" for s in exact)])
+    assert not list(quick_run.rglob("*.tmp"))  # no temporary file left behind
 
 
-def test_table_has_a_row_per_policy_and_scenario(quick_run: Path) -> None:
-    table = (quick_run / "table.md").read_text()
-    for scenario in QUICK_SCENARIOS:
-        assert sorted(_table_rows(table, scenario)) == sorted(SCRIPTED), scenario
-    with open(quick_run / "results.csv", newline="") as handle:
-        pairs = [(r["scenario"], r["policy"]) for r in csv.DictReader(handle)]
-    assert pairs == [(s, p) for s in QUICK_SCENARIOS for p in SCRIPTED]
-    assert "paper, simulation | 0.023 | 0.027 | 0.0356" in table
-    assert "paper, simulation | 0.039 | 0.055 | 0.0317" in table
-    assert "paper, experiment | 0.024 | 0.029 | 0.0399" in table
-    assert "median_compute" not in (quick_run / "results.csv").read_text()  # timing kept apart
+def test_episodes_csv_has_one_row_per_episode(quick_run: Path) -> None:
+    rows = report.read_episodes(quick_run / "episodes.csv")
+    assert list(rows[0]) == list(report.EPISODE_COLUMNS)
+    expected = [
+        (p, s, e)
+        for s in QUICK_SCENARIOS
+        for p in SCRIPTED
+        for e in SCENARIOS[s].seeds[:QUICK_EPISODES]
+    ]
+    assert [(r["policy"], r["scenario"], int(r["episode_seed"])) for r in rows] == expected
+    for r in rows:
+        assert r["split"] == SCENARIOS[r["scenario"]].split and r["train_seed"] == ""
+    # Randomised episodes really vary; the exact paper episode is one.
+    square = [
+        float(r["mse_y"])
+        for r in rows
+        if (r["policy"], r["scenario"]) == ("backstepping", "square")
+    ]
+    assert len(set(square)) == QUICK_EPISODES
+    assert sum(r["scenario"] == "square-paper" for r in rows) == len(SCRIPTED)
 
 
-def test_every_number_matches_a_direct_evaluation(quick_run: Path) -> None:
-    data = json.loads((quick_run / "results.json").read_text())
-    assert data["seeds"] == [0, 1]
-    table = (quick_run / "table.md").read_text()
-    direct: dict[tuple[str, str], list[dict[str, float]]] = {}
-    for record in data["episodes"]:
-        values = _direct(record["policy"], record["scenario"], record["seed"])
-        stored = {k: (math.inf if v is None else v) for k, v in record["metrics"].items()}
-        assert stored == values, record
-        direct.setdefault((record["scenario"], record["policy"]), []).append(values)
-    assert len(direct) == len(QUICK_SCENARIOS) * len(SCRIPTED)
-    for row in data["summary"]:
-        episodes = direct[(row["scenario"], row["policy"])]
-        assert row["seeds"] == len(episodes) == 2
-        for key in ("mse_x", "mse_y", "mse_theta", "rms_torque", "torque_smoothness"):
-            mean, std = summary.mean_std([e[key] for e in episodes])
-            assert row[f"{key}_mean"] == mean and row[f"{key}_std"] == std
-        completed = np.mean([e["truncated"] and not e["terminated"] for e in episodes])
-        assert row["completed_rate"] == completed
-        assert row["collided_rate"] == np.mean([e["collided"] for e in episodes])
-        cells = _table_rows(table, row["scenario"])[row["policy"]]
-        expected = [
-            report.fmt_mean_std(
-                {"seeds": 2, **dict(zip(("m_mean", "m_std"), summary.mean_std(x), strict=True))},
-                "m",
-            )
-            for x in ([e[k] for e in episodes] for k in ("mse_x", "mse_y", "mse_theta"))
+def test_any_row_reruns_alone_through_the_public_api(quick_run: Path) -> None:
+    rows = report.read_episodes(quick_run / "episodes.csv")
+    for policy in SCRIPTED:
+        mine = [r for r in rows if r["policy"] == policy]
+        for row in (mine[1], mine[len(mine) // 2], mine[-1]):
+            _assert_row_reruns(row)
+
+
+def test_evaluate_reruns_a_row(quick_run: Path, tmp_path: Path) -> None:
+    from baselines import evaluate
+
+    row = next(
+        r
+        for r in report.read_episodes(quick_run / "episodes.csv")
+        if r["policy"] == "cognitive" and r["scenario"] == "square-obstacle"
+    )
+    out = tmp_path / "row.json"
+    argv = ["--policy", "cognitive", "--scenario", "square-obstacle", "--seed", row["episode_seed"]]
+    evaluate.main(evaluate.parse_args([*argv, "--json", str(out)]))
+    values = json.loads(out.read_text())["episodes"][0]
+    for key in ("mse_x", "mse_y", "mse_theta", "replanned_mse_x", "replanned_mse_theta"):
+        assert values[key] == float(row[key]), key
+
+
+def test_summary_matches_the_episodes(quick_run: Path) -> None:
+    data = json.loads((quick_run / "summary.json").read_text())
+    rows = report.read_episodes(quick_run / "episodes.csv")
+    for record in data["rows"]:
+        mine = [
+            r
+            for r in rows
+            if (r["policy"], r["scenario"]) == (record["policy"], record["scenario"])
         ]
-        assert cells[2:5] == expected
-        assert cells[5] == f"{round(completed * 2)}/2"
+        done = [r for r in mine if r["completed"] == "1"]
+        assert record["episodes"] == len(mine) and record["completed"] == len(done)
+        assert record["collided"] == sum(r["collided"] == "1" for r in mine)
+        assert record["split"] == SCENARIOS[record["scenario"]].split
+        if done:
+            mean, interval = summary.mean_interval([float(r["mse_x"]) for r in done])
+            assert record["mse_x_mean"] == mean
+            assert record["mse_x_ci"] == (None if interval is None else list(interval))
+        else:
+            assert "mse_x_mean" not in record  # a failed episode is never averaged in
+        if record.get("mse_x_ci") is not None:
+            low, high = record["mse_x_ci"]
+            assert low <= record["mse_x_mean"] <= high
+    aggregated = data["aggregate_scenarios"]
+    assert aggregated and all(
+        SCENARIOS[s].split == "test" and not SCENARIOS[s].exact for s in aggregated
+    )
+    for a in data["aggregates"]:
+        scores = [
+            summary.FAILURE_RMSE
+            if r["completed"] != "1"
+            else math.sqrt(float(r["mse_x"]) + float(r["mse_y"]))
+            for r in rows
+            if r["policy"] == a["policy"] and r["scenario"] in aggregated
+        ]
+        from scipy import stats
+
+        assert a["iqm_position_rmse"] == pytest.approx(stats.trim_mean(scores, 0.25), rel=1e-12)
+        low, high = a["iqm_position_rmse_ci"]
+        assert low <= a["iqm_position_rmse"] <= high
 
 
-def test_same_seeds_give_byte_identical_files(quick_run: Path, tmp_path: Path) -> None:
-    """In worker processes and another folder: the same bytes (timing files excepted)."""
+def test_tables_state_split_inputs_and_failures(quick_run: Path) -> None:
+    table = (quick_run / "table.md").read_text()
+    assert "## What each controller is given" in table
+    assert jobs.INPUTS["cognitive"] in table
+    assert "### square-obstacle-paper (test, paper (exact), `SquareObstacle-v0`)" in table
+    assert "paper, simulation | 0.039 | 0.055 | 0.0317 |" in table
+    assert "| completed | collided | left arena |" in table
+    assert "↳ vs its re-planned path" in table
+    assert "median_compute" not in (quick_run / "episodes.csv").read_text()  # timing apart
+
+
+def test_same_run_gives_byte_identical_files(quick_run: Path, tmp_path: Path) -> None:
+    """In worker processes and another folder: the same bytes (the timing file excepted)."""
     _quick(tmp_path, workers=2)
     for name in DETERMINISTIC_FILES:
         assert (tmp_path / name).read_bytes() == (quick_run / name).read_bytes(), name
@@ -127,16 +238,67 @@ def test_same_seeds_give_byte_identical_files(quick_run: Path, tmp_path: Path) -
         assert (tmp_path / "figures" / png.name).read_bytes() == png.read_bytes(), png.name
 
 
-def test_bad_names_list_the_valid_ones(tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_rl_rows_rerun_alone(tmp_path: Path) -> None:
+    names = [p for p in compare.POLICY_GROUPS["rl"] if not jobs.missing_models(p, ("square",))]
+    if not names:
+        pytest.skip("no RL model shipped")
+    main(
+        Args(
+            policies=tuple(names),
+            scenarios=("square-obstacle", "square-obstacle-paper"),
+            episodes=1,
+            workers=1,
+            out=str(tmp_path),
+            figures=False,
+            progress=False,
+        )
+    )
+    rows = report.read_episodes(tmp_path / "episodes.csv")
+    assert {r["train_seed"] for r in rows} != {""}
+    for row in rows:
+        _assert_row_reruns(row)
+        assert row["replanned_mse_x"] == ""  # RL policies follow the env's reference
+
+
+def test_bad_input_is_refused_before_anything_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def never(job: Any) -> Any:
+        raise AssertionError("an episode ran")
+
+    monkeypatch.setattr(compare, "run_job", never)
     with pytest.raises(ValueError, match="unknown policy 'nope'; valid names: cognitive"):
-        main(Args(policies=("nope",), out=str(tmp_path)))
+        main(Args(policies=("nope",), out=str(tmp_path / "a")))
     with pytest.raises(ValueError, match="unknown scenario 'nope'; valid names: lemniscate,"):
-        main(Args(scenarios=("nope",), out=str(tmp_path)))
-    with pytest.raises(ValueError, match="seeds must be >= 1"):
-        main(Args(seeds=0, out=str(tmp_path)))
+        main(Args(scenarios=("nope",), out=str(tmp_path / "a")))
+    with pytest.raises(ValueError, match="episodes must be >= 1"):
+        main(Args(episodes=0, out=str(tmp_path / "a")))
     with pytest.raises(ValueError, match="workers must be >= 1"):
-        main(Args(workers=0, out=str(tmp_path)))
-    assert not any(tmp_path.iterdir())  # nothing written
+        main(Args(workers=0, out=str(tmp_path / "a")))
+    assert not (tmp_path / "a").exists()
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ValueError, match="is not writable"):
+        main(Args(policies=("backstepping",), out=str(blocker / "results")))
+
+
+def test_quick_writes_its_own_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "table.md").write_text("the full results")
+    main(
+        Args(
+            quick=True,
+            policies=("backstepping",),
+            scenarios=("square-paper",),
+            workers=1,
+            figures=False,
+            progress=False,
+        )
+    )
+    assert (tmp_path / QUICK_OUT / "episodes.csv").is_file()
+    assert (tmp_path / "results" / "table.md").read_text() == "the full results"
 
 
 def test_missing_models_are_skipped_by_default_and_an_error_when_asked(
@@ -152,77 +314,55 @@ def test_missing_models_are_skipped_by_default_and_an_error_when_asked(
     assert select_policies(("scripted",), ("square",)) == (SCRIPTED, {})
 
 
-def test_one_rl_policy_matches_a_direct_evaluation(tmp_path: Path) -> None:
-    shipped = [
-        (algo, s)
-        for algo in ALGOS
-        for s in PAPER_SCENARIOS
-        if model_available(algo, SCENARIOS[s].base)
-    ]
-    if not shipped:
-        pytest.skip("no RL model shipped yet")
-    algo, scenario = shipped[0]
-    args = Args(
-        policies=(algo,),
-        scenarios=(scenario,),
-        seeds=1,
-        workers=1,
-        out=str(tmp_path),
-        figures=False,
-        progress=False,
-    )
-    main(args)
-    record = json.loads((tmp_path / "results.json").read_text())["episodes"][0]
-    stored = {k: (math.inf if v is None else v) for k, v in record["metrics"].items()}
-    assert stored == _direct(algo, scenario, 0)
-    assert "replanned_mse_x" not in stored
-
-
 def test_parse_args() -> None:
-    args = parse_args(["--quick", "--policies", "cognitive,backstepping", "ppo", "--seeds", "3"])
-    assert args.quick and args.seeds == 3 and args.figures
+    args = parse_args(["--quick", "--policies", "cognitive,backstepping", "ppo", "--episodes", "3"])
+    assert args.quick and args.episodes == 3 and args.figures
     assert args.policies == ("cognitive", "backstepping", "ppo")
-    args = parse_args(["--scenarios", "paper", "--workers", "2", "--no-figures", "--out", "x"])
-    assert args.scenarios == ("paper",) and args.workers == 2 and not args.figures
-    assert args.out == "x" and args.seeds is None and args.policies == ()
+    args = parse_args(["--scenarios", "test", "--workers", "2", "--no-figures", "--out", "x"])
+    assert args.scenarios == ("test",) and args.workers == 2 and not args.figures
+    assert args.out == "x" and args.episodes is None and args.policies == ()
+    assert select_scenarios(["test"]) == TEST_SCENARIOS
 
 
-def test_scenario_set() -> None:
-    doc = scenarios.__doc__ or ""
-    for name, spec in SCENARIOS.items():
-        assert f"| {name} " in doc, name  # the docstring's table lists every scenario
-        assert spec.base in PAPER_ENV_IDS
-    assert len(PAPER_SCENARIOS) == 4 and len(GENERALISATION_SCENARIOS) >= 10
-    assert scenarios.select_scenarios(["square", "paper"]) == PAPER_SCENARIOS
-    offset = SCENARIOS["lemniscate-obstacle-start-offset"]
-    poses = [offset.env_kwargs(seed)["initial_pose"] for seed in (0, 0, 1)]
-    assert poses[0] == poses[1] != poses[2]
-    heavy = SCENARIOS["square-obstacle-heavy"].make_env(0)
-    robot = heavy.unwrapped.scenario.robot  # type: ignore[attr-defined]
-    assert robot.mass == pytest.approx(1.2 * 0.65)
-    assert heavy.unwrapped.task.robot.mass == 0.65  # type: ignore[attr-defined]
-
-
-def test_summary_helpers() -> None:
-    assert summary.mean_std([1.0, 3.0]) == (2.0, math.sqrt(2.0))
-    assert summary.mean_std([5.0]) == (5.0, 0.0)
-    assert summary.mean_std([math.inf, math.inf]) == (math.inf, 0.0)
-    assert report.fmt(-0.0) == "0" and report.fmt(0.000123456) == "0.000123"
-    assert report.fmt(None) == "—" and report.fmt(math.nan) == "—"
+def test_statistics_helpers() -> None:
+    mean, interval = summary.mean_interval([1.0, 2.0, 3.0, 4.0])
+    assert mean == 2.5 and interval is not None and 1.0 <= interval[0] < 2.5 < interval[1] <= 4.0
+    assert summary.mean_interval([1.0, 2.0, 3.0, 4.0]) == (mean, interval)  # seeded
+    assert summary.mean_interval([5.0]) == (5.0, None)
+    assert summary.mean_interval([0.25, 0.25, 0.25]) == (0.25, (0.25, 0.25))
+    assert summary.mean_interval([math.inf, math.inf]) == (math.inf, (math.inf, math.inf))
+    with pytest.raises(ValueError, match="no values"):
+        summary.mean_interval([])
+    failed = {"truncated": 0.0, "terminated": 1.0, "collided": 1.0, "mse_x": 0.0, "mse_y": 0.0}
+    assert summary.position_rmse(failed) == summary.FAILURE_RMSE
+    assert summary.outcome(failed) == "collided"
+    assert summary.outcome({**failed, "collided": 0.0}) == "left arena"
     rows = [
         {
             "scenario": "a",
             "policy": p,
-            "completed_rate": c,
-            "collided_rate": k,
+            "episodes": 2,
+            "completed": c,
             "mse_x_mean": m,
             "mse_y_mean": 0.0,
         }
-        for p, c, k, m in (("p", 1.0, 0.0, 0.2), ("q", 1.0, 0.0, 0.1), ("r", 0.5, 0.5, 0.0))
+        for p, c, m in (("p", 2, 0.2), ("q", 2, 0.1), ("r", 1, 0.0))
     ]
-    ranking = summary.rank(rows, ["p", "q", "r"])
-    assert [r["policy"] for r in ranking] == ["q", "p", "r"]
-    assert [r["clean"] for r in ranking] == [1, 1, 0]
+    rows.append({"scenario": "a", "policy": "s", "episodes": 2, "completed": 0})
+    ranking = summary.rank(rows, ["p", "q", "r", "s"])
+    assert [r["policy"] for r in ranking] == ["q", "p", "r", "s"]
+    assert [r["clean"] for r in ranking] == [1, 1, 0, 0]
+    assert ranking[-1]["median_position_mse"] == math.inf
+
+
+def test_formatting() -> None:
+    assert report.fmt(-0.0) == "0" and report.fmt(0.000123456) == "0.000123"
+    assert report.fmt(None) == "—" and report.fmt(math.nan) == "—"
+    row = {"a_mean": 0.0256, "a_ci": [0.021, 0.031], "b_mean": 0.5, "b_ci": None}
+    assert report.fmt_interval(row, "a") == "0.0256 [0.021, 0.031]"
+    assert report.fmt_interval(row, "b") == "0.5"
+    assert report.fmt_interval({"c_mean": 0.2, "c_ci": [0.2, 0.2]}, "c") == "0.2"
+    assert report.fmt_interval(row, "z") == "—"
 
 
 def test_readme_block_is_rewritten_and_the_rest_kept(tmp_path: Path) -> None:
@@ -231,8 +371,8 @@ def test_readme_block_is_rewritten_and_the_rest_kept(tmp_path: Path) -> None:
     readme.write_text(f"{before}{report.README_BEGIN}\nold\n{report.README_END}{after}")
     args = Args(
         policies=("backstepping",),
-        scenarios=("square-obstacle",),
-        seeds=1,
+        scenarios=("square-obstacle", "square-obstacle-paper"),
+        episodes=2,
         workers=1,
         out=str(tmp_path / "results"),
         progress=False,
@@ -240,15 +380,13 @@ def test_readme_block_is_rewritten_and_the_rest_kept(tmp_path: Path) -> None:
     )
     main(args)
     text = readme.read_text()
-    assert text.startswith(before + report.README_BEGIN) and text.endswith(
-        report.README_END + after
-    )
+    assert text.startswith(before + report.README_BEGIN)
+    assert text.endswith(report.README_END + after)
     assert "old" not in text
-    assert "--scenarios square-obstacle --seeds 1 --readme README.md" in text
+    assert "--episodes 2 --readme README.md" in text
     assert "### The paper's Table 1 beside ours" in text and "| square, with obstacle |" in text
-    assert "#### square-obstacle (paper" in text and "| backstepping | scripted |" in text
-    assert "](results/figures/square-obstacle.png)" in text
-    assert (tmp_path / "results" / "figures" / "square-obstacle.png").is_file()
+    assert "| backstepping | scripted |" in text
+    assert "](results/figures/aggregate.png)" in text
     first = readme.read_bytes()
     main(args)
     assert readme.read_bytes() == first  # idempotent
@@ -265,7 +403,54 @@ def test_readme_without_markers_fails_before_running(tmp_path: Path) -> None:
         main(Args(policies=("backstepping",), out=str(out), readme=str(tmp_path / "nope.md")))
 
 
-def test_rounding_noise_in_the_spread_prints_as_zero() -> None:
-    row = {"seeds": 5, "a_mean": 0.0256, "a_std": 3.9e-18, "b_mean": 0.0256, "b_std": 3.9e-4}
-    assert report.fmt_mean_std(row, "a") == "0.0256 ± 0"
-    assert report.fmt_mean_std(row, "b") == "0.0256 ± 0.00039"
+def test_shipped_readme_block_is_generated_from_the_shipped_results() -> None:
+    """No number in the README's results block is typed by hand."""
+    data = json.loads((ROOT / "results" / "summary.json").read_text())
+    restore = lambda v: math.inf if v is None else v  # noqa: E731  (JSON's null was inf)
+    rows = [
+        {k: restore(v) if k.endswith("_worst") else v for k, v in r.items()} for r in data["rows"]
+    ]
+    figures = [
+        Path("results/figures/aggregate.png"),
+        Path("results/figures/lemniscate-obstacle-paper.png"),
+    ]
+    lines = report.readme_lines(
+        rows,
+        data["aggregates"],
+        data["ranking"],
+        data["policies"],
+        data["command"],
+        Path("results/table.md"),
+        [f for f in figures if (ROOT / f).is_file()],
+    )
+    text, begin, end = report.readme_markers(ROOT / "README.md")
+    block = [report.README_BEGIN, "", *lines]
+    while block[-1] == "":
+        block.pop()
+    assert text[begin : end + 1] == [*block, "", report.README_END]
+
+
+def test_atomic_writes_keep_the_old_file_on_failure(tmp_path: Path) -> None:
+    from baselines import files
+
+    target = tmp_path / "out.txt"
+    files.write_text(target, "old")
+    with pytest.raises(RuntimeError), files.atomic_path(target) as temporary:
+        temporary.write_text("half")
+        raise RuntimeError("disk full")
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_planned_reference_starts_at_the_original_first_sample() -> None:
+    spec = SCENARIOS["square-obstacle-paper"]
+    env = spec.make_env()
+    agent = make_policy("cognitive", env, seed=0)
+    rollout(env, agent, seed=0)
+    original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+    planned = jobs.planned_reference(agent, original)
+    assert planned is not None
+    assert (planned.x[0], planned.y[0]) == (original.x[0], original.y[0])
+    assert (agent.reference.x[0], agent.reference.y[0]) != (original.x[0], original.y[0])
+    np.testing.assert_array_equal(planned.x[1:], agent.reference.x[1:])
+    assert jobs.planned_reference(make_policy("backstepping", env), original) is None

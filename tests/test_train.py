@@ -347,9 +347,31 @@ def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
     assert eval_score(
         {"collided": 1.0, "terminated": 1.0, "mse_x": 0, "mse_y": 0, "mse_theta": 0}
     ) > (eval_score({"collided": 0.0, "terminated": 0.0, "mse_x": 9, "mse_y": 9, "mse_theta": 9}))
+    assert meta["selected_on"] == ["dev-square-large"] == meta["evaluated_on"]
     path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: first"))
     with pytest.raises(ValueError, match="keep must be 'last' or 'best', got 'first'"):
         main(dataclasses.replace(args, overwrite=True))
+    path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: best\n  eval_on: train"))
+    with pytest.raises(ValueError, match="allows on the dev split only; set eval_on: dev"):
+        main(dataclasses.replace(args, overwrite=True))
+
+
+def test_evaluation_episodes_come_from_the_dev_split() -> None:
+    from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+    from baselines.rl.training import evaluation_episodes
+
+    square = evaluation_episodes("gym_cnc/SquareObstacle-v0", "dev", 2)
+    names = sorted({e.scenario for e in square})
+    assert names == sorted(
+        n for n in DEV_SCENARIOS if SCENARIOS[n].base.endswith("SquareObstacle-v0")
+    )
+    assert [e.seed for e in square if e.scenario == names[0]] == list(SCENARIOS[names[0]].seeds[:2])
+    everything = evaluation_episodes("gym_cnc/RandomTracking-v0", "dev", 1)
+    assert sorted(e.scenario for e in everything) == sorted(DEV_SCENARIOS)
+    train = evaluation_episodes("gym_cnc/Square-v0", "train", 3)
+    assert [(e.scenario, e.seed) for e in train] == [("gym_cnc/Square-v0", s) for s in range(3)]
+    with pytest.raises(ValueError, match="eval_on must be one of"):
+        evaluation_episodes("gym_cnc/Square-v0", "test", 1)
 
 
 def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:

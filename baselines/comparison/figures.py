@@ -1,11 +1,15 @@
-"""The comparison's figures: one PNG per paper scenario, every controller overlaid.
+"""The comparison's figures: the aggregate, and one PNG per exact paper episode.
 
-Each figure shows one seed's episode of every policy: the paths over the reference and the
-obstacles (with the re-planned references dotted), the tracking error |p_r - p| over time, the
-linear and angular velocities, and the left and right wheel torques (held over each control
-period). A policy keeps its colour in every figure. The PNGs carry no software or date metadata
-and Agg draws the same pixels for the same data, so the same seeds give the same bytes with the
-same matplotlib and fonts.
+``aggregate.png`` draws, per policy, the IQM of the position RMSE and the share of episodes
+completed over the randomised test scenarios, with their 95 % stratified bootstrap intervals
+(:func:`baselines.comparison.summary.aggregate`).
+
+Each scenario figure shows one episode of every policy (an RL family's first training seed): the
+paths over the reference and the obstacles (with the re-planned references dotted), the tracking
+error |p_r - p| over time, the linear and angular velocities, and the left and right wheel
+torques (held over each control period). A policy keeps its colour in every figure. The PNGs
+carry no software or date metadata and Agg draws the same pixels for the same data, so the same
+seeds give the same bytes with the same matplotlib and fonts.
 """
 
 from __future__ import annotations
@@ -16,8 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from baselines import files
 from baselines.comparison.jobs import JobResult
 from baselines.comparison.scenarios import SCENARIOS
+from baselines.comparison.summary import Row
 from baselines.policies import POLICIES
 from gym_cnc.rendering import plot_episode, plot_task
 
@@ -46,8 +52,8 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
         A matplotlib ``Figure`` on an Agg canvas (no pyplot state).
     """
     spec = SCENARIOS[scenario]
-    seed = results[0].job.seed
-    env = spec.make_env(seed)
+    seed = results[0].job.episode_seed
+    env = spec.make_env()
     env.reset(seed=seed)
     task = env.unwrapped.task  # type: ignore[attr-defined]
     env.close()
@@ -119,6 +125,49 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
     return figure
 
 
+def aggregate_figure(aggregates: Sequence[Row], title: str) -> Any:
+    """Two interval plots, IQM position RMSE and completed share, one row per policy."""
+    figure = _figure()
+    figure.set_size_inches(11.0, 0.45 * len(aggregates) + 1.6)
+    order = sorted(aggregates, key=lambda a: (-a["iqm_position_rmse"], a["success_rate"]))
+    rmse_ax, rate_ax = figure.subplots(1, 2, sharey=True)
+    y = np.arange(len(order))
+    for ax, key, scale, label in (
+        (rmse_ax, "iqm_position_rmse", 1.0, "IQM of the position RMSE [m] (failure = 1 m)"),
+        (rate_ax, "success_rate", 100.0, "episodes completed [%]"),
+    ):
+        for i, a in enumerate(order):
+            low, high = (v * scale for v in a[f"{key}_ci"])
+            color = COLORS.get(a["policy"], "C7")
+            ax.plot(
+                [low, high], [i, i], color=color, linewidth=6, alpha=0.45, solid_capstyle="butt"
+            )
+            ax.plot([a[key] * scale], [i], "|", color=color, markersize=14, markeredgewidth=2)
+        ax.set_xlabel(label)
+        ax.grid(True, axis="x", color="0.9", linewidth=0.6)
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    rmse_ax.set_xscale("log")
+    rmse_ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    rmse_ax.xaxis.set_minor_formatter(NullFormatter())
+    rate_ax.set_xlim(-2, 102)
+    rmse_ax.set_yticks(y, [a["policy"] for a in order])
+    figure.suptitle(title, fontsize=10)
+    return figure
+
+
+def _save(figure: Any, path: Path) -> None:
+    # No "Software" entry (the matplotlib version): the bytes depend on the data only.
+    with files.atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=100, metadata={"Software": None})
+
+
+def write_aggregate_figure(path: Path, aggregates: Sequence[Row], title: str) -> Path:
+    """Write :func:`aggregate_figure` to ``path``; returns it."""
+    _save(aggregate_figure(aggregates, title), path)
+    return path
+
+
 def write_figures(
     directory: Path, results: Sequence[JobResult], policies: Sequence[str]
 ) -> list[Path]:
@@ -134,7 +183,6 @@ def write_figures(
         runs = sorted(kept[scenario], key=lambda r: order[r.job.policy])
         figure = scenario_figure(scenario, runs)
         path = directory / f"{scenario}.png"
-        # No "Software" entry (the matplotlib version): the bytes depend on the data only.
-        figure.savefig(path, dpi=100, metadata={"Software": None})
+        _save(figure, path)
         written.append(path)
     return written

@@ -1,12 +1,15 @@
-"""One job of the comparison: a (policy, scenario, seed) episode, run anywhere, deterministically.
+"""One job of the comparison: a (policy, scenario, training seed, episode seed) episode.
 
 :func:`run_job` makes the scenario's environment, builds the policy with :func:`build_policy`
 (the RL rule of :mod:`baselines.comparison.scenarios`), rolls one episode out with
-:func:`gym_cnc.evaluation.rollout` and scores it with :func:`gym_cnc.evaluation.metrics`
-against the environment's reference and, for the cognitive policies, against the reference they
-followed (``policy.reference``: the PSO re-planned one where they re-planned). The same call in
-a test, in this process or in a worker gives the same numbers: every job builds its env and its
-scripted policy afresh, RL models run with ``torch.set_num_threads(1)`` and are deterministic.
+:func:`gym_cnc.evaluation.rollout` after ``env.reset(seed=episode_seed)`` and scores it with
+:func:`gym_cnc.evaluation.metrics` against the environment's reference and, for the
+cognitive policies, against the re-planned path as planned (:func:`planned_reference`). The
+same call in a test, in this process or in a worker gives the same numbers: every job builds its
+env and its scripted policy afresh, RL models run with ``torch.set_num_threads(1)`` and are
+deterministic. So any row of ``episodes.csv`` is rerun alone by ``gym.make(env_id, **kwargs)``,
+``make_policy`` and ``env.reset(seed=episode_seed)`` (or ``python -m baselines.evaluate
+--policy P --scenario NAME --seed E [--train-seed K]``).
 """
 
 from __future__ import annotations
@@ -23,19 +26,32 @@ from baselines.comparison.scenarios import SCENARIOS, ComparisonScenario
 from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
 from baselines.rl.hyperparams import ALGOS
 from gym_cnc.evaluation import Episode, metrics, rollout
+from gym_cnc.trajectories import Reference
 
 SCRIPTED: tuple[str, ...] = ("cognitive", "cognitive-literal", "backstepping")
 TIMING_KEYS: tuple[str, ...] = ("median_compute_s",)  # wall clock: not reproducible
+# What each kind of controller is given (README, "Results").
+INPUTS: dict[str, str] = {
+    "cognitive": "observation + task (reference, obstacle vertices, nominal robot)",
+    "cognitive-literal": "observation + task (reference, obstacle vertices, nominal robot)",
+    "backstepping": "observation + task (reference, nominal robot)",
+    "rl": "observation only (errors, preview, 5 range rays)",
+}
 
-# RL models loaded in this process, by (policy, trained_on): loading takes far longer than an
-# episode, and SB3's deterministic predict keeps no state between calls.
-_MODELS: dict[tuple[str, str], Any] = {}
+# RL models loaded in this process, by (policy, trained_on, train_seed): loading takes far
+# longer than an episode, and SB3's deterministic predict keeps no state between calls.
+_MODELS: dict[tuple[str, str, int | None], Any] = {}
 
 
 def rl_algo(policy: str) -> str | None:
     """``ppo`` for ``ppo`` and ``ppo-random``; None for a scripted policy."""
     algo = policy.split("-")[0]
     return algo if algo in ALGOS and policy not in SCRIPTED else None
+
+
+def inputs(policy: str) -> str:
+    """What ``policy`` is given beyond nothing: the observation, and for some the task."""
+    return INPUTS["rl"] if rl_algo(policy) is not None else INPUTS[policy]
 
 
 def trained_on(policy: str, scenario: ComparisonScenario) -> str | None:
@@ -45,41 +61,50 @@ def trained_on(policy: str, scenario: ComparisonScenario) -> str | None:
     return RANDOM_ENV_ID if policy.endswith("-random") else scenario.base
 
 
-def model_available(policy: str, env_id: str) -> bool:
-    """Whether the shipped model of ``policy`` trained on ``env_id`` is there."""
+def policy_train_seeds(policy: str, env_id: str | None) -> tuple[int | None, ...]:
+    """The training seeds of ``policy``'s models trained on ``env_id``; (None,) if scripted."""
+    if env_id is None:
+        return (None,)
     from baselines.rl import policy as rl
 
     algo = rl_algo(policy)
     assert algo is not None, policy
-    return (rl.shipped_model_dir(algo, env_id) / rl.MODEL_FILE).is_file()
+    return rl.train_seeds(algo, env_id)
 
 
 def missing_models(policy: str, scenarios: tuple[str, ...]) -> list[str]:
     """The env ids of the models ``policy`` needs on ``scenarios`` that are not shipped."""
     needed = {trained_on(policy, SCENARIOS[s]) for s in scenarios} - {None}
-    return sorted(env_id for env_id in needed if env_id and not model_available(policy, env_id))
+    return sorted(e for e in needed if e and not policy_train_seeds(policy, e))
 
 
-def policy_options(policy: str, seed: int) -> dict[str, Any]:
+def policy_options(policy: str, episode_seed: int) -> dict[str, Any]:
     """The keyword arguments of ``make_policy``: the PSO seed for the cognitive policies."""
-    return {"seed": seed} if policy.startswith("cognitive") else {}
+    return {"seed": episode_seed} if policy.startswith("cognitive") else {}
 
 
-def build_policy(policy: str, scenario: ComparisonScenario, env: Any, seed: int) -> Any:
+def build_policy(
+    policy: str,
+    scenario: ComparisonScenario,
+    env: Any,
+    episode_seed: int,
+    train_seed: int | None = None,
+) -> Any:
     """The policy ``policy`` for one episode of ``scenario`` in ``env``.
 
-    Scripted policies are built afresh; RL models are loaded once per process (with
-    ``torch.set_num_threads(1)``: one core per worker, and the same arithmetic everywhere).
+    Scripted policies are built afresh (the cognitive ones with the episode seed as PSO seed);
+    RL models are loaded once per process (with ``torch.set_num_threads(1)``: one core per
+    worker, and the same arithmetic everywhere).
     """
     model_id = trained_on(policy, scenario)
     if model_id is None:
-        return make_policy(policy, env, **policy_options(policy, seed))
-    key = (policy, model_id)
+        return make_policy(policy, env, **policy_options(policy, episode_seed))
+    key = (policy, model_id, train_seed)
     if key not in _MODELS:
         import torch
 
         torch.set_num_threads(1)
-        _MODELS[key] = make_policy(policy, env, trained_on=model_id)
+        _MODELS[key] = make_policy(policy, env, trained_on=model_id, train_seed=train_seed)
     return _MODELS[key]
 
 
@@ -90,13 +115,15 @@ class Job:
     Attributes:
         policy: a :data:`baselines.policies.POLICIES` name.
         scenario: a :data:`SCENARIOS` name.
-        seed: the reset seed and the cognitive policies' PSO seed.
+        episode_seed: the ``env.reset`` seed and the cognitive policies' PSO seed.
+        train_seed: the RL model's training seed; None for a scripted policy.
         keep_episode: return the recorded episode (for the figures).
     """
 
     policy: str
     scenario: str
-    seed: int
+    episode_seed: int
+    train_seed: int | None = None
     keep_episode: bool = False
 
 
@@ -126,26 +153,34 @@ class JobResult:
     warnings: tuple[str, ...] = ()
 
 
-def followed_reference(agent: Any) -> Any:
-    """The reference a re-planning (cognitive) policy followed in its last episode, else None.
+def planned_reference(agent: Any, original: Reference) -> Reference | None:
+    """The re-planned path as planned, for the ``replanned_mse_*`` metrics; None if not re-planning.
 
-    It is the environment's own where there was nothing to re-plan, so the ``replanned_mse_*``
-    metrics are there for every episode of those policies and for no other.
+    The cognitive policies follow their re-planned reference (``agent.reference``), whose first
+    sample the planner moves to the robot's start pose when a detour begins there. Scoring
+    against that would drop the start offset from the error, so the path scored here is the
+    one followed with its first sample put back to the original reference's.
     """
-    return agent.reference if isinstance(agent, CognitivePolicy) else None
+    if not isinstance(agent, CognitivePolicy) or agent.reference is None:
+        return None
+    followed = agent.reference
+    x, y, theta = followed.x.copy(), followed.y.copy(), followed.theta.copy()
+    x[0], y[0], theta[0] = original.x[0], original.y[0], original.theta[0]
+    return dataclasses.replace(followed, x=x, y=y, theta=theta)
 
 
 def evaluate(
-    policy: str, scenario: ComparisonScenario, seed: int
+    policy: str, scenario: ComparisonScenario, episode_seed: int, train_seed: int | None = None
 ) -> tuple[dict[str, float], Episode, Any, Any]:
-    """Roll ``policy`` out once on ``scenario`` with ``seed``: (metrics, episode, policy, env).
+    """Roll ``policy`` out once on ``scenario``: (metrics, episode, policy, env).
 
     This is the direct evaluation every number of the comparison comes from.
     """
-    env = scenario.make_env(seed)
-    agent = build_policy(policy, scenario, env, seed)
-    episode = rollout(env, agent, seed=seed)
-    result = metrics(episode, followed_reference(agent))
+    env = scenario.make_env()
+    agent = build_policy(policy, scenario, env, episode_seed, train_seed)
+    episode = rollout(env, agent, seed=episode_seed)
+    original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+    result = metrics(episode, planned_reference(agent, original))
     env.close()
     return result, episode, agent, env
 
@@ -155,16 +190,19 @@ def run_job(job: Job) -> JobResult:
     start = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        values, episode, agent, env = evaluate(job.policy, SCENARIOS[job.scenario], job.seed)
+        values, episode, agent, env = evaluate(
+            job.policy, SCENARIOS[job.scenario], job.episode_seed, job.train_seed
+        )
     timing = {k: values.pop(k) for k in TIMING_KEYS if k in values}
     replan = None
     outcome = getattr(agent, "replan_result", None)
     if outcome is not None:
         replan = "ok" if outcome.ok else f"failed: {outcome.reason}"
     followed = None
-    reference = followed_reference(agent)
-    if job.keep_episode and reference is not None and reference is not env.unwrapped.task.reference:
-        followed = np.stack([reference.x, reference.y], axis=1)
+    if job.keep_episode and isinstance(agent, CognitivePolicy):
+        reference = agent.reference
+        if reference is not None and reference is not env.unwrapped.task.reference:
+            followed = np.stack([reference.x, reference.y], axis=1)
     timing["wall_s"] = time.perf_counter() - start
     return JobResult(
         job=job,

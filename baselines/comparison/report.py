@@ -1,32 +1,33 @@
-"""The files of the comparison: the Markdown table, CSV and JSON, and the timing files.
+"""The files of the comparison: ``table.md``, ``episodes.csv``, ``summary.json`` and the timing.
 
-Every value in ``table.md``, ``results.csv`` and ``results.json`` is a deterministic function of
-the per-episode metrics, which are deterministic functions of (policy, scenario, seed): the same
-seeds give the same files byte for byte, whatever the number of workers or the output folder.
-Wall-clock compute times are not reproducible, so they go to ``timing.md`` and ``timing.csv``
-only.
+Every value in ``table.md``, ``episodes.csv`` and ``summary.json`` is a deterministic function
+of the per-episode metrics, which are deterministic functions of (policy, scenario, training
+seed, episode seed): the same run gives the same files byte for byte, whatever the number of
+workers or the output folder. Wall-clock compute times are not reproducible, so they go to
+``timing.md`` only, which is not part of the committed results.
 
-The summaries are :mod:`baselines.comparison.summary`'s. Markdown: the worst clearance is "—"
-without obstacles; numbers have 3 significant digits (std 2); CSV and JSON hold Python's shortest
-round-trip repr of every float (JSON writes ``inf``/``nan`` as null).
+Markdown: 3 significant digits for means, 2 for interval ends, "—" where there is nothing to
+show (no obstacle, no completed episode). CSV and JSON hold Python's shortest round-trip repr
+of every float (JSON writes inf/nan as null). Every file is written atomically
+(:mod:`baselines.files`).
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from baselines.comparison.jobs import JobResult
+from baselines import files
+from baselines.comparison.jobs import JobResult, inputs
 from baselines.comparison.scenarios import SCENARIOS
 from baselines.comparison.summary import Row
 
-# The paper's Table 1 (NOTES.md §7): MSE (x, y, theta) [m², m², rad²] on the paths with obstacle.
+# The paper's Table 1 (docs/paper-notes.md): MSE (x, y, theta) [m², m², rad²], paths with obstacle.
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float, float]]] = {
     "lemniscate-obstacle": {
         "simulation": (0.023, 0.027, 0.0356),
@@ -37,6 +38,31 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float, float]]] = {
         "experiment": (0.062, 0.090, 0.0339),
     },
 }
+EPISODE_COLUMNS: tuple[str, ...] = (
+    "policy",
+    "scenario",
+    "split",
+    "train_seed",
+    "episode_seed",
+    "mse_x",
+    "mse_y",
+    "mse_theta",
+    "replanned_mse_x",
+    "replanned_mse_y",
+    "replanned_mse_theta",
+    "completed",
+    "collided",
+    "terminated",
+    "steps",
+    "min_clearance",
+    "collision_steps",
+    "peak_torque",
+    "rms_torque",
+    "torque_smoothness",
+    "mean_speed",
+    "peak_angular_speed",
+    "replan",
+)
 
 
 # -- formatting ----------------------------------------------------------------------------
@@ -52,22 +78,17 @@ def fmt(value: float | None, digits: int = 3) -> str:
     return "0" if text in ("-0", "0") else text
 
 
-def fmt_mean_std(row: Row, key: str) -> str:
-    """``mean ± std`` of ``key`` in ``row`` ("—" when absent)."""
+def fmt_interval(row: Row, key: str) -> str:
+    """``mean [low, high]`` of ``key`` in ``row``; the mean alone for one episode; "—" if absent."""
     if f"{key}_mean" not in row:
         return "—"
-    mean, std = row[f"{key}_mean"], row[f"{key}_std"]
-    if std is not None and mean is not None and abs(std) <= 1e-12 * max(abs(mean), 1e-300):
-        std = 0.0  # equal values over the seeds: the std is rounding noise of the mean
-    return fmt(mean) if row["seeds"] == 1 else f"{fmt(mean)} ± {fmt(std, 2)}"
-
-
-def _count(rate: float, seeds: int) -> str:
-    return f"{round(rate * seeds)}/{seeds}"
-
-
-def _clearance(value: float) -> str:
-    return fmt(value) if math.isfinite(value) else "—"  # inf: no obstacle
+    mean, interval = row[f"{key}_mean"], row.get(f"{key}_ci")
+    if interval is None:
+        return fmt(mean)
+    low, high = interval
+    if fmt(low, 2) == fmt(high, 2) == fmt(mean, 2):
+        return fmt(mean)  # every episode the same: nothing varies
+    return f"{fmt(mean)} [{fmt(low, 2)}, {fmt(high, 2)}]"
 
 
 def _markdown(header: Sequence[str], body: Iterable[Sequence[str]]) -> list[str]:
@@ -80,123 +101,246 @@ def _short(env_id: str) -> str:
     return env_id.split("/")[-1]
 
 
-def table1_lines(rows: Sequence[Row]) -> list[str]:
-    """The paper's Table 1 beside our MSE on the same two scenarios (empty if neither ran)."""
-    body: list[list[str]] = []
-    for scenario, paper in PAPER_TABLE1.items():
-        ours = [r for r in rows if r["scenario"] == scenario]
-        if not ours:
+def _model(row: Row) -> str:
+    if row["model"] == "scripted":
+        return "scripted"
+    seeds = row["train_seeds"]
+    return f"{_short(row['model'])} ({len(seeds)} seed{'s' if len(seeds) != 1 else ''})"
+
+
+def _outcomes(row: Row) -> list[str]:
+    n = row["episodes"]
+    return [f"{row['completed']}/{n}", f"{row['collided']}/{n}", f"{row['left_arena']}/{n}"]
+
+
+def _clearance(value: float) -> str:
+    return fmt(value) if math.isfinite(value) else "—"  # inf: no obstacle
+
+
+# -- sections ------------------------------------------------------------------------------
+
+PROTOCOL = [
+    "Protocol: every scenario is in one split. Defaults, `keep: best` checkpoints and",
+    "hyperparameter checks use the **dev** scenarios only; **test** scenarios are scored and",
+    "never tuned on (`python -m baselines.compare --list-scenarios` lists both). A test scenario",
+    "is scored over 10 episodes whose seed draws the disturbance's phase and amplitude",
+    "(×0.5–1.5) and a start offset of up to 3 cm and 0.05 rad; `*-paper` rows are the paper's",
+    "exact, deterministic episode (n = 1). MSE (eq. 41, against the environment's reference)",
+    "is the mean over the *completed* episodes with a 95 % bootstrap interval over training",
+    "seeds × episodes; episodes that collided or left the arena are counted beside it, never",
+    "averaged in. Obstacle positions and where the disturbance enters are our choices (the",
+    "paper's are unknown), so Table 1 is a comparison of orders of magnitude, not of digits.",
+]
+
+
+def information_lines(rows: Sequence[Row], policies: Sequence[str]) -> list[str]:
+    """What each controller is given, and its models' training seeds."""
+    body = []
+    for policy in policies:
+        mine = [r for r in rows if r["policy"] == policy]
+        if not mine:
             continue
-        path = scenario.replace("-obstacle", ", with obstacle")
-        for source, values in paper.items():
-            body.append([path, f"paper, {source}", *(fmt(v) for v in values)])
-            path = ""
-        for r in ours:
-            keys = ("mse_x", "mse_y", "mse_theta")
-            body.append([path, f"{r['policy']}", *(fmt_mean_std(r, k) for k in keys)])
-            if "replanned_mse_x_mean" in r:
-                replanned = ("replanned_mse_x", "replanned_mse_y", "replanned_mse_theta")
-                cells = (fmt_mean_std(r, k) for k in replanned)
-                body.append(["", f"{r['policy']}, vs its re-planned reference", *cells])
-    if not body:
-        return []
-    header = ["path", "source", "MSE x [m²]", "MSE y [m²]", "MSE θ [rad²]"]
+        seeds = sorted({s for r in mine for s in r["train_seeds"]})
+        models = sorted({_short(r["model"]) for r in mine if r["model"] != "scripted"})
+        body.append(
+            [
+                policy,
+                inputs(policy),
+                ", ".join(models) or "scripted",
+                ", ".join(str(s) for s in seeds) or "—",
+            ]
+        )
+    header = ["policy", "inputs", "models (trained on)", "training seeds"]
     return [
-        "## The paper's Table 1 beside ours",
+        "## What each controller is given",
         "",
-        "The paper does not say whether its MSE (eq. 41) is taken against the original or the",
-        "re-planned reference, so the cognitive policies show both. Our numbers: mean ± std over",
-        "the seeds, against the environment's (original) reference unless marked.",
+        "The scripted controllers read `env.unwrapped.task` at each episode start (privileged:",
+        "the reference, and for the cognitive ones the obstacle vertices they re-plan around)",
+        "and the nominal robot; the RL policies see only the observation.",
         "",
         *_markdown(header, body),
         "",
     ]
 
 
-def scenario_lines(rows: Sequence[Row]) -> list[str]:
-    """One section per scenario: a row per policy."""
+def aggregate_lines(
+    aggregates: Sequence[Row], ranking: Sequence[Row], figure: str | None
+) -> list[str]:
+    """The aggregate over the randomised test scenarios, with the ranking's columns."""
+    if not aggregates:
+        return []
+    ranks = {r["policy"]: r for r in ranking}
+    order = sorted(aggregates, key=lambda a: (a["iqm_position_rmse"], -a["success_rate"]))
+    body = []
+    for a in order:
+        low, high = a["iqm_position_rmse_ci"]
+        slow, shigh = a["success_rate_ci"]
+        r = ranks.get(a["policy"])
+        body.append(
+            [
+                a["policy"],
+                f"{fmt(a['iqm_position_rmse'])} [{fmt(low, 2)}, {fmt(high, 2)}]",
+                f"{a['success_rate']:.0%} [{slow:.0%}, {shigh:.0%}]",
+                "—" if r is None else f"{r['mean_rank']:.2f}",
+                "—" if r is None else f"{r['clean']}/{r['scenarios']}",
+                str(a["episodes"]),
+            ]
+        )
     header = [
         "policy",
-        "model",
+        "IQM position RMSE [m] [95 % CI]",
+        "completed [95 % CI]",
+        "mean rank",
+        "clean scenarios",
+        "episodes",
+    ]
+    n = aggregates[0]["scenarios"]
+    lines = [
+        "## Test split, all scenarios together",
+        "",
+        f"Over the {n} randomised test scenarios: the interquartile mean of the position RMSE",
+        "√(MSE_x + MSE_y), a failed episode (collision, left the arena) scored 1 m, and the share",
+        "of episodes completed, each with a 95 % stratified bootstrap interval (episodes",
+        "resampled within each scenario). *Mean rank*: the place in each scenario (episodes",
+        "completed, then mean position MSE), averaged; *clean*: scenarios where every episode",
+        "completed.",
+        "",
+        *_markdown(header, body),
+        "",
+    ]
+    if figure is not None:
+        lines += [f"![aggregate over the test scenarios]({figure})", ""]
+    return lines
+
+
+def table1_lines(rows: Sequence[Row]) -> list[str]:
+    """The paper's Table 1 beside our MSE on the same two scenarios (empty if neither ran)."""
+    body: list[list[str]] = []
+    keys = ("mse_x", "mse_y", "mse_theta")
+    replanned = ("replanned_mse_x", "replanned_mse_y", "replanned_mse_theta")
+    for scenario, paper in PAPER_TABLE1.items():
+        ours = [r for r in rows if r["scenario"] in (scenario, f"{scenario}-paper")]
+        if not ours:
+            continue
+        path = scenario.replace("-obstacle", ", with obstacle")
+        for source, values in paper.items():
+            body.append([path, f"paper, {source}", *(fmt(v) for v in values), "", "", ""])
+            path = ""
+        for r in ours:
+            episode = "exact paper episode" if r["kind"] == "paper (exact)" else "randomised"
+            body.append(
+                [
+                    "",
+                    f"{r['policy']}, {episode}",
+                    *(fmt_interval(r, k) for k in keys),
+                    *_outcomes(r),
+                ]
+            )
+            if "replanned_mse_x_mean" in r:
+                cells = (fmt_interval(r, k) for k in replanned)
+                body.append(["", "↳ vs its re-planned path", *cells, "", "", ""])
+    if not body:
+        return []
+    header = [
+        "path",
+        "source",
         "MSE x [m²]",
         "MSE y [m²]",
         "MSE θ [rad²]",
         "completed",
         "collided",
-        "min clearance [m]",
-        "RMS torque [N·m]",
-        "smoothness [N²·m²]",
+        "left arena",
     ]
+    return [
+        "## The paper's Table 1 beside ours",
+        "",
+        "The paper does not say whether its MSE (eq. 41) is against the original or the",
+        "re-planned reference. Ours is against the environment's (original) reference; for the",
+        "cognitive policies a second line (↳) scores the same episodes against the path they",
+        "re-planned, as planned (its first sample the original reference's, not the robot's",
+        "start). An MSE is over the completed episodes only: read it with the counts beside it.",
+        "",
+        *_markdown(header, body),
+        "",
+    ]
+
+
+SCENARIO_HEADER = [
+    "policy",
+    "model",
+    "MSE x [m²]",
+    "MSE y [m²]",
+    "MSE θ [rad²]",
+    "completed",
+    "collided",
+    "left arena",
+    "min clearance [m]",
+    "RMS torque [N·m]",
+    "smoothness [N²·m²]",
+]
+
+
+def scenario_lines(rows: Sequence[Row], level: str = "###") -> list[str]:
+    """One section per scenario: a row per policy."""
     lines: list[str] = []
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
         spec = SCENARIOS[scenario]
         group = [r for r in rows if r["scenario"] == scenario]
-        kind = f"paper, `{spec.base}`" if spec.paper else f"generalisation of `{_short(spec.base)}`"
-        lines += [f"### {scenario} ({kind})", "", f"{spec.description}.", ""]
+        lines += [
+            f"{level} {scenario} ({spec.split}, {spec.kind}, `{_short(spec.base)}`)",
+            "",
+            f"{spec.description}; {group[0]['episodes'] // max(len(group[0]['train_seeds']), 1)}"
+            " episode(s).",
+            "",
+        ]
         body = [
             [
                 r["policy"],
-                r["model"] if r["model"] == "scripted" else _short(r["model"]),
-                fmt_mean_std(r, "mse_x"),
-                fmt_mean_std(r, "mse_y"),
-                fmt_mean_std(r, "mse_theta"),
-                _count(r["completed_rate"], r["seeds"]),
-                _count(r["collided_rate"], r["seeds"]),
+                _model(r),
+                fmt_interval(r, "mse_x"),
+                fmt_interval(r, "mse_y"),
+                fmt_interval(r, "mse_theta"),
+                *_outcomes(r),
                 _clearance(r["min_clearance_worst"]),
-                fmt_mean_std(r, "rms_torque"),
-                fmt_mean_std(r, "torque_smoothness"),
+                fmt_interval(r, "rms_torque"),
+                fmt_interval(r, "torque_smoothness"),
             ]
             for r in group
         ]
-        lines += [*_markdown(header, body), ""]
+        lines += [*_markdown(SCENARIO_HEADER, body), ""]
     return lines
-
-
-def ranking_table(ranking: Sequence[Row]) -> list[str]:
-    """The ranking as Markdown table lines."""
-    header = ["rank", "policy", "mean rank", "clean scenarios", "median position MSE [m²]"]
-    body = [
-        [
-            str(i + 1),
-            r["policy"],
-            f"{r['mean_rank']:.2f}",
-            f"{r['clean']}/{r['scenarios']}",
-            fmt(r["median_position_mse"]),
-        ]
-        for i, r in enumerate(ranking)
-    ]
-    return _markdown(header, body)
-
-
-def ranking_lines(ranking: Sequence[Row]) -> list[str]:
-    """The ranking section."""
-    return [
-        "## Ranking",
-        "",
-        "In each scenario the policies are ordered by seeds completed, then seeds without",
-        "collision, then position MSE (x + y, mean over seeds); *mean rank* averages that place",
-        "over the scenarios; *clean* counts the scenarios every seed of which completed without",
-        "collision.",
-        "",
-        *ranking_table(ranking),
-        "",
-    ]
 
 
 def write_table(
     path: Path,
-    rows: Sequence[Row],
-    ranking: Sequence[Row],
     header: Sequence[str],
+    rows: Sequence[Row],
+    aggregates: Sequence[Row],
+    ranking: Sequence[Row],
+    policies: Sequence[str],
     notes: Sequence[str],
+    figure: str | None,
 ) -> None:
-    """Write ``table.md``: header lines, Table 1, ranking, the per-scenario tables, notes."""
-    lines = [*header, "", *table1_lines(rows), *ranking_lines(ranking)]
-    lines += ["## Every scenario", "", *scenario_lines(rows)]
+    """Write ``table.md``: header, protocol, inputs, aggregate, Table 1, every scenario, notes."""
+    test = [r for r in rows if r["split"] == "test"]
+    dev = [r for r in rows if r["split"] == "dev"]
+    lines = [*header, "", *PROTOCOL, "", *information_lines(rows, policies)]
+    lines += aggregate_lines(aggregates, ranking, figure)
+    lines += table1_lines(test)
+    if test:
+        lines += ["## Every test scenario", "", *scenario_lines(test)]
+    if dev:
+        lines += [
+            "## Dev scenarios (used for tuning and selection: not a result)",
+            "",
+            *scenario_lines(dev),
+        ]
     if notes:
         lines += ["## Notes", "", *notes, ""]
-    path.write_text("\n".join(lines).rstrip("\n") + "\n", encoding="utf-8")
+    files.write_text(path, "\n".join(lines).rstrip("\n") + "\n")
 
+
+# -- README --------------------------------------------------------------------------------
 
 README_BEGIN = "<!-- compare:begin -->"
 README_END = "<!-- compare:end -->"
@@ -209,34 +353,42 @@ def _demote(lines: Sequence[str]) -> list[str]:
 
 def readme_lines(
     rows: Sequence[Row],
+    aggregates: Sequence[Row],
     ranking: Sequence[Row],
+    policies: Sequence[str],
     command: str,
     table: Path,
-    figure: Path | None,
+    figures: Sequence[Path],
 ) -> list[str]:
-    """The README's results block: Table 1 beside ours, ranking, paper scenarios, a figure.
+    """The README's results block: protocol, inputs, aggregate, Table 1, paper scenarios.
 
     Args:
         rows: the summary rows.
+        aggregates: the aggregate rows.
         ranking: the ranking rows.
+        policies: the policies, in table order.
         command: the command that reproduces the numbers.
-        table: the full ``table.md`` (linked, relative to the working directory).
-        figure: a figure to show, or None.
+        table: the full ``table.md`` (linked, relative to the README).
+        figures: the aggregate figure, then a scenario figure (relative to the README).
     """
-    paper = [r for r in rows if SCENARIOS[r["scenario"]].paper]
+    test = [r for r in rows if r["split"] == "test"]
+    paper = [r for r in test if SCENARIOS[r["scenario"]].paper]
+    aggregate_figure = figures[0].as_posix() if figures else None
     lines = [
-        f"Generated by `{command} --readme README.md`; every scenario, generalisation included,"
-        f" is in [`{table.as_posix()}`]({table.as_posix()}).",
+        f"Generated by `{command} --readme README.md`; every scenario, dev included, is in"
+        f" [`{table.as_posix()}`]({table.as_posix()}).",
         "",
-        *_demote(table1_lines(rows)),
-        *_demote(ranking_lines(ranking)),
+        *PROTOCOL,
+        "",
+        *_demote(information_lines(rows, policies)),
+        *_demote(aggregate_lines(aggregates, ranking, aggregate_figure)),
+        *_demote(table1_lines(test)),
     ]
     if paper:
-        lines += ["### The paper's scenarios", "", *_demote(scenario_lines(paper))]
-    if figure is not None:
-        name = figure.stem
+        lines += ["### The paper's scenarios", "", *scenario_lines(paper, "####")]
+    for figure in figures[1:]:
         lines += [
-            f"![{name}: every controller's path, error, velocities and wheel torques]"
+            f"![{figure.stem}: every controller's path, error, velocities and wheel torques]"
             f"({figure.as_posix()})",
             "",
         ]
@@ -275,28 +427,84 @@ def update_readme(path: Path, lines: Sequence[str]) -> None:
     while block[-1] == "":
         block.pop()
     text[begin : end + 1] = [*block, "", README_END]
-    path.write_text("\n".join(text), encoding="utf-8")
+    files.write_text(path, "\n".join(text))
+
+
+TIMING_BEGIN = "<!-- compare-timing:begin -->"
+TIMING_END = "<!-- compare-timing:end -->"
+
+
+def update_timing(path: Path, command: str, line: str) -> bool:
+    """Set the line of ``command`` in the block between :data:`TIMING_BEGIN` and :data:`TIMING_END`.
+
+    The block holds one line per command, ``- `command`: ...``; the other lines are kept.
+
+    Returns:
+        Whether ``path`` has the block (nothing is written otherwise).
+    """
+    text = path.read_text(encoding="utf-8").split("\n")
+    if TIMING_BEGIN not in text or TIMING_END not in text:
+        return False
+    begin, end = text.index(TIMING_BEGIN), text.index(TIMING_END)
+    key = f"- `{command}`:"
+    kept = [x for x in text[begin + 1 : end] if x.startswith("- `") and not x.startswith(key)]
+    lines = sorted([*kept, f"{key} {line}"])
+    text[begin : end + 1] = [TIMING_BEGIN, *lines, TIMING_END]
+    files.write_text(path, "\n".join(text))
+    return True
 
 
 # -- CSV and JSON --------------------------------------------------------------------------
 
 
 def _csv_value(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(int(value))
     if isinstance(value, float):
         return repr(value)
     return str(value)
 
 
-def write_csv(path: Path, rows: Sequence[Row]) -> None:
-    """One line per (scenario, policy); a metric absent for a policy is an empty cell."""
-    columns: list[str] = []
+def episode_rows(results: Iterable[JobResult]) -> list[Row]:
+    """One row per episode (:data:`EPISODE_COLUMNS`), in the order of ``results``."""
+    rows = []
+    for r in results:
+        m = r.metrics
+        rows.append(
+            {
+                "policy": r.job.policy,
+                "scenario": r.job.scenario,
+                "split": SCENARIOS[r.job.scenario].split,
+                "train_seed": r.job.train_seed,
+                "episode_seed": r.job.episode_seed,
+                **{k: m.get(k) for k in EPISODE_COLUMNS[5:11]},
+                "completed": bool(m["truncated"]) and not bool(m["terminated"]),
+                "collided": bool(m["collided"]),
+                "terminated": bool(m["terminated"]),
+                "steps": int(m["steps"]),
+                **{k: m[k] for k in EPISODE_COLUMNS[14:22]},
+                "replan": r.replan,
+            }
+        )
+    return rows
+
+
+def write_episodes(path: Path, rows: Sequence[Row]) -> None:
+    """``episodes.csv``: :data:`EPISODE_COLUMNS`, an empty cell where a metric does not apply."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(EPISODE_COLUMNS)
     for row in rows:
-        columns += [k for k in row if k not in columns]
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(columns)
-        for row in rows:
-            writer.writerow([_csv_value(row[c]) if c in row else "" for c in columns])
+        writer.writerow([_csv_value(row[c]) for c in EPISODE_COLUMNS])
+    files.write_text(path, buffer.getvalue())
+
+
+def read_episodes(path: Path) -> list[dict[str, str]]:
+    """The rows of an ``episodes.csv`` as strings (for tests and reruns)."""
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
 
 
 def _finite(value: Any) -> Any:
@@ -311,49 +519,20 @@ def _finite(value: Any) -> Any:
 
 
 def write_json(path: Path, content: Mapping[str, Any]) -> None:
-    """Deterministic JSON (keys in insertion order, floats as Python's repr)."""
+    """Deterministic JSON (keys in insertion order, floats as Python's repr), atomically."""
     text = json.dumps(_finite(content), indent=1, ensure_ascii=False, allow_nan=False)
-    path.write_text(text + "\n", encoding="utf-8")
-
-
-def episode_records(results: Iterable[JobResult]) -> list[Row]:
-    """Every episode's metrics (no timing), sorted by scenario, policy, seed order given."""
-    return [
-        {
-            "scenario": r.job.scenario,
-            "policy": r.job.policy,
-            "seed": r.job.seed,
-            "replan": r.replan,
-            "metrics": r.metrics,
-        }
-        for r in results
-    ]
+    files.write_text(path, text + "\n")
 
 
 # -- timing --------------------------------------------------------------------------------
 
 
 def write_timing(
-    directory: Path,
-    results: Sequence[JobResult],
-    policies: Sequence[str],
-    scenarios: Sequence[str],
-    header: Sequence[str],
+    path: Path, results: Sequence[JobResult], policies: Sequence[str], header: Sequence[str]
 ) -> None:
-    """``timing.csv`` (per scenario and policy) and ``timing.md`` (per policy)."""
-    per: dict[tuple[str, str], list[JobResult]] = {}
-    for r in results:
-        per.setdefault((r.job.scenario, r.job.policy), []).append(r)
-    with open(directory / "timing.csv", "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle, lineterminator="\n")
-        writer.writerow(["scenario", "policy", "seeds", "median_compute_ms", "wall_s_total"])
-        for scenario in scenarios:
-            for policy in policies:
-                runs = per.get((scenario, policy), [])
-                if runs:
-                    compute = np.median([r.timing["median_compute_s"] for r in runs]) * 1e3
-                    wall = sum(r.timing["wall_s"] for r in runs)
-                    writer.writerow([scenario, policy, len(runs), f"{compute:.4g}", f"{wall:.3g}"])
+    """``timing.md``: per policy, the compute per ``predict`` and the jobs' wall time."""
+    import numpy as np
+
     body = []
     for policy in policies:
         runs = [r for r in results if r.job.policy == policy]
@@ -374,5 +553,4 @@ def write_timing(
         "worst episode's median [ms]",
         "jobs' wall time, model loading included [s]",
     ]
-    lines = [*header, "", *_markdown(columns, body)]
-    (directory / "timing.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    files.write_text(path, "\n".join([*header, "", *_markdown(columns, body)]) + "\n")

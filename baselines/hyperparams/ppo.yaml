@@ -31,7 +31,8 @@ default:
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
 # (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
-# Evaluation, during training and after, uses the registered env, which does terminate.
+# Evaluation, during training and after, uses the dev scenarios of the comparison derived from
+# the id (eval_on: dev, the default), which do terminate.
 #
 # And warm-start from the shipped model of the same path without the obstacle (init_from): the
 # reference runs through the obstacle, so from scratch the agent meets the collision penalty
@@ -40,7 +41,8 @@ default:
 # detour. The model of the plain id must be trained and shipped first.
 #
 # Fine-tuning drifts (see sac.yaml), so the model shipped is the best evaluation of the run
-# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
+# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum),
+# selected on the dev scenarios derived from the id, 2 episodes each (eval_episodes: 2).
 # zero_unseen (the readings, which never varied on the path without the obstacle, start with
 # zero weights, so that the network starts as the tracker it was) is set where, without it,
 # not one evaluation of the run was collision-free: PPO on LemniscateObstacle-v0 (every
@@ -48,18 +50,20 @@ default:
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0
+  eval_episodes: 2
   keep: best
   zero_unseen: true
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Square-v0
+  eval_episodes: 2
   keep: best
 
-# RandomTracking-v0: twice the steps for the variety (PPO is cheap per step), 5 evaluation
-# scenarios, and no collision termination in the training copies, as for the obstacle ids.
+# RandomTracking-v0: twice the steps for the variety (PPO is cheap per step), every dev
+# scenario, and no collision termination in the training copies, as for the obstacle ids.
 gym_cnc/RandomTracking-v0:
   timesteps: 2000000
   eval_freq: 50000
-  eval_episodes: 5
+  eval_episodes: 2
   checkpoint_freq: 500000
   env_kwargs: {terminate_on_collision: false}

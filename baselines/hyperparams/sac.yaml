@@ -28,15 +28,15 @@ default:
     net_arch: [64, 64]
 
 # A new reference, start offset and obstacles every episode: more steps (~25 min) for the
-# variety, and the mean over 5 evaluation scenarios (reset seeds 0-4) rather than one. It has
+# variety, and the mean over the dev scenarios (eval_on: dev) rather than one episode. It has
 # obstacles, so it trains without collision termination too (see below).
 # The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
-# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations on the 5
-# training scenarios (reset seeds 0-4, none of them a comparison scenario) is shipped.
+# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations is
+# shipped, evaluated on every dev scenario of the comparison, 2 episodes each (16 in all).
 gym_cnc/RandomTracking-v0:
   timesteps: 300000
   eval_freq: 10000
-  eval_episodes: 5
+  eval_episodes: 2
   checkpoint_freq: 100000
   env_kwargs: {terminate_on_collision: false}
   keep: best
@@ -45,7 +45,8 @@ gym_cnc/RandomTracking-v0:
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
 # (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
-# Evaluation, during training and after, uses the registered env, which does terminate.
+# Evaluation, during training and after, uses the dev scenarios of the comparison derived from
+# the id (eval_on: dev, the default), which do terminate.
 #
 # And warm-start from the shipped model of the same path without the obstacle (init_from): the
 # reference runs through the obstacle, so from scratch the agent meets the collision penalty
@@ -60,7 +61,8 @@ gym_cnc/RandomTracking-v0:
 # by 3 k; SB3's uniform-random warm-up (learning_starts) instead drives the tracker off at
 # once. So: prefill 2 k steps of the policy's own actions, learn from the first step at
 # lr 1e-4, a short run (10 k steps) evaluated every 1 k, and ship the best evaluation
-# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
+# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum),
+# selected on the dev scenarios derived from the id, 2 episodes each (eval_episodes: 2).
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
   init_from: gym_cnc/Lemniscate-v0
@@ -69,6 +71,7 @@ gym_cnc/LemniscateObstacle-v0:
   prefill: 2000
   learning_starts: 0
   learning_rate: 1.0e-4
+  eval_episodes: 2
   keep: best
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
@@ -78,4 +81,5 @@ gym_cnc/SquareObstacle-v0:
   prefill: 2000
   learning_starts: 0
   learning_rate: 1.0e-4
+  eval_episodes: 2
   keep: best

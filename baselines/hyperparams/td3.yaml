@@ -28,7 +28,8 @@ default:
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
 # (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
-# Evaluation, during training and after, uses the registered env, which does terminate.
+# Evaluation, during training and after, uses the dev scenarios of the comparison derived from
+# the id (eval_on: dev, the default), which do terminate.
 #
 # And warm-start from the shipped model of the same path without the obstacle (init_from): the
 # reference runs through the obstacle, so from scratch the agent meets the collision penalty
@@ -43,7 +44,8 @@ default:
 # by 3 k; SB3's uniform-random warm-up (learning_starts) instead drives the tracker off at
 # once. So: prefill 2 k steps of the policy's own actions, learn from the first step at
 # lr 1e-4, a short run (10 k steps) evaluated every 1 k, and ship the best evaluation
-# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum).
+# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum),
+# selected on the dev scenarios derived from the id, 2 episodes each (eval_episodes: 2).
 # zero_unseen (the readings, which never varied on the path without the obstacle, start with
 # zero weights, so that the network starts as the tracker it was) is set where, without it,
 # not one evaluation of the run was collision-free: TD3 on SquareObstacle-v0, whose obstacle is in
@@ -56,6 +58,7 @@ gym_cnc/LemniscateObstacle-v0:
   prefill: 2000
   learning_starts: 0
   learning_rate: 1.0e-4
+  eval_episodes: 2
   keep: best
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {terminate_on_collision: false}
@@ -65,18 +68,19 @@ gym_cnc/SquareObstacle-v0:
   prefill: 2000
   learning_starts: 0
   learning_rate: 1.0e-4
+  eval_episodes: 2
   keep: best
   zero_unseen: true
 
-# As in sac.yaml: more steps for the variety of RandomTracking-v0, 5 evaluation scenarios, and
+# As in sac.yaml: more steps for the variety of RandomTracking-v0, every dev scenario, and
 # no collision termination in the training copies.
 # The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
-# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations on the 5
-# training scenarios (reset seeds 0-4, none of them a comparison scenario) is shipped.
+# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations is
+# shipped, evaluated on every dev scenario of the comparison, 2 episodes each (16 in all).
 gym_cnc/RandomTracking-v0:
   timesteps: 300000
   eval_freq: 10000
-  eval_episodes: 5
+  eval_episodes: 2
   checkpoint_freq: 100000
   env_kwargs: {terminate_on_collision: false}
   keep: best

@@ -7,8 +7,11 @@ against environment steps, log-log, one colour per algorithm. Collided evaluatio
 with a cross (their MSE covers only the steps before the collision).
 
 ``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
-models: steps (and, with ``keep: best``, the step of the model kept), wall time, warm-start
-source, the final evaluation (reset seed 0) and the ``train.py`` command that reproduces it.
+models: training seed, steps (and, with ``keep: best``, the step of the model kept and the dev
+scenarios that selected it), wall time, warm-start source, the final evaluation (on the
+episodes it was evaluated on during training) and the ``train.py`` command that reproduces it.
+``--readme FILE`` writes that table into ``FILE`` between the lines ``<!-- models:begin -->`` and
+``<!-- models:end -->`` instead.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import json
 import math
 from pathlib import Path
 
+from baselines import files
 from baselines.rl.hyperparams import ALGOS
 from baselines.rl.policy import MODELS_DIR
 
@@ -41,8 +45,8 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
 
     from gym_cnc.rendering import save_figure
 
-    files = sorted(models_dir.glob("*/*/evaluations.csv"))
-    envs = sorted({f.parent.name for f in files})
+    csvs = sorted(models_dir.glob("*/*/evaluations.csv"))
+    envs = sorted({f.parent.name for f in csvs})
     if not envs:
         raise ValueError(f"no evaluations.csv under {models_dir}")
     fig, axes = plt.subplots(
@@ -74,11 +78,22 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
     out.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, out)
     plt.close(fig)
-    return files
+    return csvs
 
 
 def _g(value: float) -> str:
     return "inf" if math.isinf(value) else f"{value:.3g}"
+
+
+MODELS_BEGIN = "<!-- models:begin -->"
+MODELS_END = "<!-- models:end -->"
+
+
+def _evaluated_on(meta: dict[str, object]) -> str:
+    scenarios = meta.get("evaluated_on")
+    if not isinstance(scenarios, list):  # trained before evaluation moved to the dev split
+        return f"`{meta['args']['env']}` seed 0 (train)"  # type: ignore[index]
+    return f"{len(scenarios)} dev scenario(s)"
 
 
 def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
@@ -87,15 +102,17 @@ def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
     Raises:
         ValueError: no ``metadata.json`` under ``models_dir``.
     """
-    files = sorted(models_dir.glob("*/*/metadata.json"))
-    if not files:
+    found = sorted(models_dir.glob("*/*/metadata.json")) + sorted(
+        models_dir.glob("*/*/seed*/metadata.json")
+    )
+    if not found:
         raise ValueError(f"no metadata.json under {models_dir}")
     lines = [
-        "| algo | trained on | steps | wall [min] | warm start | MSE x, y [m²], θ [rad²] "
-        "| episode steps | collided | min clearance [m] | command |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| algo | trained on | seed | steps | selected on | wall [min] | warm start "
+        "| evaluated on | MSE x, y [m²], θ [rad²] | failed | command |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for path in files:
+    for path in found:
         meta = json.loads(path.read_text())
         args, final = meta["args"], meta["final_metrics"]
         mse = ", ".join(_g(final[k]) for k in ("mse_x", "mse_y", "mse_theta"))
@@ -106,14 +123,29 @@ def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
         steps = f"{meta['timesteps']}" + (
             f" (kept {selected})" if selected != meta["timesteps"] else ""
         )
+        chooser = meta.get("selected_on")
+        chosen = ", ".join(chooser) if chooser else "— (last)"
+        failed = max(final["collided"], final["terminated"])
         lines.append(
-            f"| {args['algo']} | `{args['env']}` | {steps} "
+            f"| {args['algo']} | `{args['env']}` | {meta['seed']} | {steps} | {chosen} "
             f"| {meta['wall_time_s'] / 60:.1f} | {meta['hyperparams'].get('init_from', '–')} "
-            f"| {mse} | {int(final['steps'])}{' (ended early)' if final['terminated'] else ''} "
-            f"| {'yes' if final['collided'] else 'no'} | {_g(final['min_clearance'])} "
-            f"| {command} |"
+            f"| {_evaluated_on(meta)} | {mse} | {failed:.0%} | {command} |"
         )
     return lines
+
+
+def write_readme_table(readme: Path, lines: list[str]) -> None:
+    """Replace the lines between :data:`MODELS_BEGIN` and :data:`MODELS_END` of ``readme``.
+
+    Raises:
+        ValueError: the file lacks either marker line.
+    """
+    text = readme.read_text(encoding="utf-8").split("\n")
+    if MODELS_BEGIN not in text or MODELS_END not in text:
+        raise ValueError(f"{readme} needs the lines {MODELS_BEGIN!r} and {MODELS_END!r}")
+    begin, end = text.index(MODELS_BEGIN), text.index(MODELS_END)
+    text[begin : end + 1] = [MODELS_BEGIN, *lines, MODELS_END]
+    files.write_text(readme, "\n".join(text))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -122,11 +154,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="docs/figures/learning_curves.png")
     parser.add_argument("--models-dir", default=str(MODELS_DIR))
     parser.add_argument("--table", action="store_true", help="also print the models' table")
+    parser.add_argument("--readme", metavar="FILE", help="write the models' table into FILE")
     args = parser.parse_args(argv)
     if args.table:
         print("\n".join(models_table(Path(args.models_dir))))
-    files = plot_learning_curves(Path(args.out), Path(args.models_dir))
-    print(f"wrote {args.out} from {len(files)} runs")
+    if args.readme:
+        write_readme_table(Path(args.readme), models_table(Path(args.models_dir)))
+        print(f"wrote the models' table into {args.readme}")
+    csvs = plot_learning_curves(Path(args.out), Path(args.models_dir))
+    print(f"wrote {args.out} from {len(csvs)} runs")
 
 
 if __name__ == "__main__":

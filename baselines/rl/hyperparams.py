@@ -14,6 +14,11 @@ defaults key by key. Two kinds of key are allowed:
   directory; training then continues from its weights and observation statistics), and
   ``keep`` (``last``, the default: ship the model as training ends; ``best``: the one of the
   evaluation during training with the best score, :func:`baselines.rl.training.eval_score`),
+  and ``eval_on`` (``dev``, the default: the evaluation episodes are the first
+  ``eval_episodes`` seeds of every dev scenario of the comparison derived from the training id,
+  every dev scenario for ``gym_cnc/RandomTracking-v0``, see ``baselines.comparison.scenarios``;
+  ``train``: reset seeds 0 … ``eval_episodes`` - 1 of the training id itself, which for the
+  paper's ids is the test scenario, so ``keep: best`` refuses it),
   and ``prefill`` (SAC/TD3 with ``init_from``: fill the replay buffer with this many steps of
   the warm-started policy's own actions before learning, instead of SB3's uniform-random
   warm-up of ``learning_starts`` steps), and ``zero_unseen`` (with ``init_from``: the
@@ -45,6 +50,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "env_kwargs": dict,
     "init_from": str,
     "keep": str,
+    "eval_on": str,
     "prefill": int,
     "zero_unseen": bool,
 }

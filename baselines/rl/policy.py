@@ -5,6 +5,11 @@ holds ``model.zip`` (the SB3 model), ``obs_norm.npz`` (the observation normalisa
 when training normalised observations) and ``metadata.json`` (how it was trained).
 :class:`SB3Policy` normalises each raw observation exactly as SB3's ``VecNormalize`` did during
 training, then calls the model's ``predict``.
+
+**Training seeds.** ``baselines/models/<algo>/<EnvName>/`` holds the default model (its
+``metadata.json`` names its training seed) and ``seed<K>/`` beside it any other seed's; the
+comparison runs every seed there is (:func:`train_seeds`), and ``make_policy`` loads the default
+unless given ``train_seed=K``.
 """
 
 from __future__ import annotations
@@ -29,9 +34,36 @@ def env_name(env_id: str) -> str:
     return env_id.split("/")[-1]
 
 
-def shipped_model_dir(algo: str, env_id: str) -> Path:
-    """Where the shipped ``algo`` model trained on ``env_id`` lives (it may not exist)."""
-    return MODELS_DIR / algo / env_name(env_id)
+def shipped_model_dir(algo: str, env_id: str, train_seed: int | None = None) -> Path:
+    """Where the shipped ``algo`` model trained on ``env_id`` lives (it may not exist).
+
+    Args:
+        algo: ``ppo``, ``sac`` or ``td3``.
+        env_id: the training id.
+        train_seed: a training seed; None for the default model.
+    """
+    root = MODELS_DIR / algo / env_name(env_id)
+    if train_seed is None or _metadata_seed(root) == train_seed:
+        return root
+    return root / f"seed{train_seed}"
+
+
+def _metadata_seed(model_dir: Path) -> int | None:
+    meta = model_dir / METADATA_FILE
+    if not (model_dir / MODEL_FILE).is_file() or not meta.is_file():
+        return None
+    seed = json.loads(meta.read_text()).get("seed")
+    return int(seed) if seed is not None else None
+
+
+def train_seeds(algo: str, env_id: str) -> tuple[int, ...]:
+    """The training seeds of the shipped ``algo`` models trained on ``env_id``, ascending."""
+    root = MODELS_DIR / algo / env_name(env_id)
+    seeds = {_metadata_seed(root)}
+    for folder in root.glob("seed*"):
+        if folder.name[4:].isdigit() and (folder / MODEL_FILE).is_file():
+            seeds.add(int(folder.name[4:]))
+    return tuple(sorted(s for s in seeds if s is not None))
 
 
 def save_normalization(
@@ -111,7 +143,11 @@ class SB3Policy:
 
 
 def load_policy(
-    algo: str, env: gym.Env[Any, Any], path: str | Path | None = None, trained_on: str | None = None
+    algo: str,
+    env: gym.Env[Any, Any],
+    path: str | Path | None = None,
+    trained_on: str | None = None,
+    train_seed: int | None = None,
 ) -> SB3Policy:
     """The shipped ``algo`` model for ``env``'s id, or the one at ``path``.
 
@@ -121,15 +157,22 @@ def load_policy(
         path: a model directory written by ``train.py``; overrides the shipped one.
         trained_on: use the shipped model trained on this env id instead of ``env``'s
             (e.g. ``gym_cnc/RandomTracking-v0`` to test generalisation).
+        train_seed: the shipped model of this training seed; None for the default one.
 
     Raises:
-        ValueError: no shipped model for that id (the message lists those there are).
+        ValueError: no shipped model for that id or seed (the message lists those there are).
     """
     if path is None:
         env_id = trained_on or (env.spec.id if env.spec is not None else "")
-        model_dir = shipped_model_dir(algo, env_id)
+        model_dir = shipped_model_dir(algo, env_id, train_seed)
         if not (model_dir / MODEL_FILE).is_file():
             shipped = sorted(p.parent.name for p in (MODELS_DIR / algo).glob(f"*/{MODEL_FILE}"))
+            if train_seed is not None and env_name(env_id) in shipped:
+                seeds = ", ".join(str(k) for k in train_seeds(algo, env_id))
+                raise ValueError(
+                    f"no shipped {algo} model for {env_id!r} with training seed {train_seed}; "
+                    f"shipped seeds: {seeds}"
+                )
             raise ValueError(
                 f"no shipped {algo} model for {env_id!r}; shipped: {', '.join(shipped) or 'none'}"
                 " (train one with train.py and pass path=)"

@@ -6,18 +6,20 @@
 2. build ``n_envs`` copies of the env (SB3 ``DummyVecEnv``, each in a ``Monitor``), seeded
    ``seed, seed + 1, ...``, wrapped in ``VecNormalize`` for the observations when ``normalize``;
 3. train with a progress bar, logging SB3's statistics and, every ``eval_freq`` steps, the
-   tracking MSE (eq. 41) of the deterministic policy on a separate copy of the env to TensorBoard
-   (``<run>/tb``) and to ``<run>/evaluations.csv``; checkpoints every ``checkpoint_freq`` steps
-   into ``<run>/checkpoints`` (the model, its normalisation statistics and, for SAC/TD3, the
-   latest replay buffer, so that ``--resume`` continues where it stopped);
+   tracking MSE (eq. 41) of the deterministic policy on the evaluation episodes
+   (:func:`evaluation_episodes`: by default the comparison's dev scenarios, never a test one)
+   to TensorBoard (``<run>/tb``) and to ``<run>/evaluations.csv``; checkpoints every
+   ``checkpoint_freq`` steps into ``<run>/checkpoints`` (the model, its normalisation
+   statistics and, for SAC/TD3, the latest replay buffer, so that ``--resume`` continues
+   where it stopped);
 4. write the run directory: ``model.zip``, ``obs_norm.npz``, ``metadata.json`` (arguments,
    hyperparameters, seed, package versions, git commit, wall time, final metrics),
    ``evaluations.csv`` and ``learning_curve.png``; with ``--ship``, copy them into
    ``baselines/models/<algo>/<EnvName>/`` where ``baselines.make_policy`` finds them.
 
 Training is deterministic for a given seed on one machine: torch runs on one CPU thread
-(``torch.set_num_threads(1)``, which ``PERFORMANCE.md`` measured as never slower here) and every
-random draw comes from the seeded algorithm and environments.
+(``torch.set_num_threads(1)``, which ``docs/paper-notes.md`` §8 records as never slower here) and
+every random draw comes from the seeded algorithm and environments.
 """
 
 from __future__ import annotations
@@ -66,7 +68,9 @@ _RUN_DEFAULTS: dict[str, Any] = {
     "eval_episodes": 1,
     "checkpoint_freq": 50_000,
     "keep": "last",
+    "eval_on": "dev",
 }
+EVAL_ON: tuple[str, ...] = ("dev", "train")
 BEST_MODEL_FILE = "best_model.zip"
 
 
@@ -165,12 +169,49 @@ class _LivePolicy:
         return action, state
 
 
-def evaluate_model(
-    model: Any, venv: Any, env: gym.Env[Any, Any], episodes: int
-) -> dict[str, float]:
-    """Mean :func:`gym_cnc.evaluation.metrics` of the deterministic policy, reset seeds 0 …"""
+@dataclasses.dataclass(frozen=True)
+class EvalEpisode:
+    """One evaluation episode of a run: where it comes from, its env and its reset seed."""
+
+    scenario: str
+    env: gym.Env[Any, Any]
+    seed: int
+
+
+def evaluation_episodes(env_id: str, eval_on: str, episodes: int) -> list[EvalEpisode]:
+    """The episodes a run is evaluated on (and, with ``keep: best``, selected on).
+
+    Args:
+        env_id: the training id.
+        eval_on: ``"dev"``: the first ``episodes`` seeds of every dev scenario of the comparison
+            whose ``base`` is ``env_id`` (every dev scenario for an id that is no scenario's
+            base, such as ``gym_cnc/RandomTracking-v0``); ``"train"``: reset seeds
+            0 … ``episodes`` - 1 of ``env_id`` itself.
+        episodes: episodes per scenario.
+
+    Raises:
+        ValueError: an unknown ``eval_on``.
+    """
+    if eval_on == "train":
+        env = gym.make(env_id)
+        return [EvalEpisode(env_id, env, seed) for seed in range(episodes)]
+    if eval_on != "dev":
+        raise ValueError(f"eval_on must be one of {EVAL_ON}, got {eval_on!r}")
+    from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+
+    dev = [SCENARIOS[name] for name in DEV_SCENARIOS]
+    chosen = [s for s in dev if s.base == env_id] or dev
+    out = []
+    for scenario in chosen:
+        env = scenario.make_env()
+        out += [EvalEpisode(scenario.name, env, seed) for seed in scenario.seeds[:episodes]]
+    return out
+
+
+def evaluate_model(model: Any, venv: Any, episodes: list[EvalEpisode]) -> dict[str, float]:
+    """Mean :func:`gym_cnc.evaluation.metrics` of the deterministic policy over ``episodes``."""
     policy = _LivePolicy(model, venv)
-    runs = [metrics(rollout(env, policy, seed=i)) for i in range(episodes)]
+    runs = [metrics(rollout(e.env, policy, seed=e.seed)) for e in episodes]
     out = {k: float(np.mean([r[k] for r in runs])) for k in runs[0]}
     out["return"] = float("nan")
     return out
@@ -309,18 +350,19 @@ def warm_start(
     return model
 
 
-def eval_score(scores: dict[str, float]) -> tuple[bool, float]:
+def eval_score(scores: dict[str, float]) -> tuple[float, float]:
     """Rank of an evaluation for ``keep: best`` (lower is better).
 
-    An evaluation in which any episode collided or ended early ranks below every one without;
-    then the sum of the three MSE components of eq. 41 (m² + m² + rad²).
+    First the share of episodes that collided or ended early (so one evaluation episode ranks
+    every failure below every clean run), then the mean sum of the three MSE components of
+    eq. 41 (m² + m² + rad²).
     """
-    failed = scores["collided"] > 0 or scores["terminated"] > 0
+    failed = max(scores["collided"], scores["terminated"])
     return failed, scores["mse_x"] + scores["mse_y"] + scores["mse_theta"]
 
 
 def _make_callback(
-    run_dir: Path, venv: Any, eval_env: gym.Env[Any, Any], run: dict[str, Any], start: float
+    run_dir: Path, venv: Any, episodes: list[EvalEpisode], run: dict[str, Any], start: float
 ) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -333,7 +375,7 @@ def _make_callback(
             self.next_eval = 0
             self.next_checkpoint = run["checkpoint_freq"]
             self.csv_path = run_dir / "evaluations.csv"
-            self.best: tuple[bool, float] | None = None
+            self.best: tuple[float, float] | None = None
             self.best_step: int | None = None
 
         def _on_training_start(self) -> None:
@@ -353,7 +395,7 @@ def _make_callback(
             return True
 
         def evaluate(self) -> None:
-            scores = evaluate_model(self.model, venv, eval_env, run["eval_episodes"])
+            scores = evaluate_model(self.model, venv, episodes)
             buffer = self.model.ep_info_buffer
             ep_return = float(np.mean([e["r"] for e in buffer])) if buffer else float("nan")
             for key in EVAL_KEYS:
@@ -444,6 +486,13 @@ def main(args: Args) -> dict[str, Any]:
         run["n_envs"] = args.n_envs
     if run["keep"] not in ("last", "best"):
         raise ValueError(f"keep must be 'last' or 'best', got {run['keep']!r}")
+    if run["eval_on"] not in EVAL_ON:
+        raise ValueError(f"eval_on must be one of {EVAL_ON}, got {run['eval_on']!r}")
+    if run["keep"] == "best" and run["eval_on"] != "dev":
+        raise ValueError(
+            "keep: best selects a model, which the benchmark protocol allows on the dev split "
+            f"only; set eval_on: dev (got eval_on: {run['eval_on']!r})"
+        )
     run_dir = Path(args.run_dir or f"runs/{args.algo}-{env_name(args.env)}-s{args.seed}")
     if args.resume is None and (run_dir / MODEL_FILE).exists() and not args.overwrite:
         raise ValueError(f"{run_dir} already holds a model; pass --overwrite or --run-dir")
@@ -452,7 +501,7 @@ def main(args: Args) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
 
     venv = make_vec_env(args.env, run["n_envs"], args.seed, run["normalize"], run.get("env_kwargs"))
-    eval_env = gym.make(args.env)
+    episodes = evaluation_episodes(args.env, run["eval_on"], run["eval_episodes"])
     cls = algorithm_class(args.algo)
     try:
         import tensorboard  # noqa: F401
@@ -491,7 +540,7 @@ def main(args: Args) -> dict[str, Any]:
                 **algo_kwargs,
             )
     start = time.perf_counter()
-    callback = _make_callback(run_dir, venv, eval_env, run, start)
+    callback = _make_callback(run_dir, venv, episodes, run, start)
     done = model.num_timesteps if args.resume is not None else 0  # a warm start counts anew
     remaining = run["timesteps"] - done
     if remaining > 0:
@@ -512,7 +561,7 @@ def main(args: Args) -> dict[str, Any]:
 
     model.save(run_dir / MODEL_FILE)
     _save_norm(venv, run_dir / NORM_FILE)
-    final = evaluate_model(model, venv, eval_env, run["eval_episodes"])
+    final = evaluate_model(model, venv, episodes)
     final.pop("return")
     metadata = {
         "args": dataclasses.asdict(args),
@@ -525,6 +574,9 @@ def main(args: Args) -> dict[str, Any]:
         "git_commit": _git_commit(),
         "wall_time_s": round(wall, 1),
         "final_metrics": final,
+        "evaluated_on": sorted({f"{e.scenario}" for e in episodes}),
+        "evaluation_seeds": sorted({e.seed for e in episodes}),
+        "selected_on": (sorted({e.scenario for e in episodes}) if run["keep"] == "best" else None),
     }
     (run_dir / METADATA_FILE).write_text(json.dumps(metadata, indent=2, allow_nan=True) + "\n")
     csv_path = run_dir / "evaluations.csv"
@@ -537,5 +589,6 @@ def main(args: Args) -> dict[str, Any]:
             if (run_dir / name).is_file():
                 shutil.copy2(run_dir / name, target / name)
     venv.close()
-    eval_env.close()
+    for env in {id(e.env): e.env for e in episodes}.values():
+        env.close()
     return metadata
