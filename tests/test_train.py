@@ -324,8 +324,17 @@ def test_models_table_reads_the_metadata(tmp_path: Path) -> None:
     folder.mkdir(parents=True)
     (folder / "metadata.json").write_text((tmp_path / "run" / "metadata.json").read_text())
     lines = models_table(tmp_path / "models")
-    assert len(lines) == 3 and lines[2].startswith("| ppo | `gym_cnc/Square-v0` | 256 |")
+    assert len(lines) == 3 and lines[2].startswith("| ppo | `gym_cnc/Square-v0` | 0 | 256 |")
+    assert "| — (last) |" in lines[2] and "| 1 dev scenario(s) |" in lines[2]
     assert "`python train.py --algo ppo --env gym_cnc/Square-v0 --seed 0`" in lines[2]
+    readme = tmp_path / "README.md"
+    readme.write_text("# x\n<!-- models:begin -->\nold\n<!-- models:end -->\nrest\n")
+    from baselines.rl.curves import write_readme_table
+
+    write_readme_table(readme, lines)
+    assert readme.read_text() == "\n".join(
+        ["# x", "<!-- models:begin -->", *lines, "<!-- models:end -->", "rest", ""]
+    )
     with pytest.raises(ValueError, match=r"no metadata\.json"):
         models_table(tmp_path / "empty")
 

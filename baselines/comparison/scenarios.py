@@ -290,7 +290,7 @@ _TEST: tuple[ComparisonScenario, ...] = (
         "zigzag",
         "test",
         SQUARE,
-        "Zig-zag polyline, 8 s a leg, turns of 74-143°",
+        "Zig-zag polyline, 8 s a leg, turns of 74°, 164° and 41°",
         {"trajectory": {"type": "waypoints", "points": _ZIGZAG}, "initial_pose": SQUARE_START},
     ),
     ComparisonScenario(
