@@ -54,3 +54,37 @@ def check_writable(directory: str | os.PathLike[str]) -> Path:
     except OSError as error:
         raise ValueError(f"output directory {str(folder)!r} is not writable: {error}") from None
     return folder
+
+
+def marked_block(path: str | os.PathLike[str], begin: str, end: str) -> tuple[list[str], int, int]:
+    """The lines of ``path`` and the indices of its marker lines ``begin`` and ``end``.
+
+    Raises:
+        ValueError: the file is missing, lacks either marker line, or has them out of order.
+    """
+    target = Path(path)
+    if not target.is_file():
+        raise ValueError(f"{str(target)!r}: no such file")
+    text = target.read_text(encoding="utf-8").split("\n")
+    try:
+        first, last = text.index(begin), text.index(end)
+    except ValueError:
+        raise ValueError(
+            f"{target} needs the lines {begin!r} and {end!r} around the block to rewrite"
+        ) from None
+    if last < first:
+        raise ValueError(f"{target}: {end!r} comes before {begin!r}")
+    return text, first, last
+
+
+def replace_block(
+    path: str | os.PathLike[str], begin: str, end: str, lines: list[str] | tuple[str, ...]
+) -> None:
+    """Replace the lines between the marker lines ``begin`` and ``end`` of ``path`` atomically.
+
+    Raises:
+        ValueError: as :func:`marked_block`.
+    """
+    text, first, last = marked_block(path, begin, end)
+    text[first : last + 1] = [begin, *lines, end]
+    write_text(path, "\n".join(text))

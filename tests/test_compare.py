@@ -454,3 +454,24 @@ def test_planned_reference_starts_at_the_original_first_sample() -> None:
     assert (agent.reference.x[0], agent.reference.y[0]) != (original.x[0], original.y[0])
     np.testing.assert_array_equal(planned.x[1:], agent.reference.x[1:])
     assert jobs.planned_reference(make_policy("backstepping", env), original) is None
+
+
+def test_timing_block_keeps_one_line_per_command(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text(f"a\n{report.TIMING_BEGIN}\n{report.TIMING_END}\nb\n")
+    assert report.update_timing(readme, "python -m baselines.compare", "10 episodes in 3 s")
+    assert report.update_timing(readme, "python -m baselines.compare --quick", "2 in 1 s")
+    assert report.update_timing(readme, "python -m baselines.compare", "10 episodes in 4 s")
+    assert readme.read_text().split("\n") == [
+        "a",
+        report.TIMING_BEGIN,
+        "- `python -m baselines.compare --quick`: 2 in 1 s",
+        "- `python -m baselines.compare`: 10 episodes in 4 s",
+        report.TIMING_END,
+        "b",
+        "",
+    ]
+    plain = tmp_path / "plain.md"
+    plain.write_text("no block\n")
+    assert not report.update_timing(plain, "python -m baselines.compare", "x")
+    assert plain.read_text() == "no block\n"

@@ -213,6 +213,21 @@ def aggregate_lines(
     return lines
 
 
+SCENARIO_HEADER = [
+    "policy",
+    "model",
+    "MSE x [m²]",
+    "MSE y [m²]",
+    "MSE θ [rad²]",
+    "completed",
+    "collided",
+    "left arena",
+    "min clearance [m]",
+    "RMS torque [N·m]",
+    "smoothness [N²·m²]",
+]
+
+
 def table1_lines(rows: Sequence[Row]) -> list[str]:
     """The paper's Table 1 beside our MSE on the same two scenarios (empty if neither ran)."""
     body: list[list[str]] = []
@@ -241,16 +256,7 @@ def table1_lines(rows: Sequence[Row]) -> list[str]:
                 body.append(["", "↳ vs its re-planned path", *cells, "", "", ""])
     if not body:
         return []
-    header = [
-        "path",
-        "source",
-        "MSE x [m²]",
-        "MSE y [m²]",
-        "MSE θ [rad²]",
-        "completed",
-        "collided",
-        "left arena",
-    ]
+    header = ["path", "source", *SCENARIO_HEADER[2:8]]  # the MSEs and the outcomes
     return [
         "## The paper's Table 1 beside ours",
         "",
@@ -263,21 +269,6 @@ def table1_lines(rows: Sequence[Row]) -> list[str]:
         *_markdown(header, body),
         "",
     ]
-
-
-SCENARIO_HEADER = [
-    "policy",
-    "model",
-    "MSE x [m²]",
-    "MSE y [m²]",
-    "MSE θ [rad²]",
-    "completed",
-    "collided",
-    "left arena",
-    "min clearance [m]",
-    "RMS torque [N·m]",
-    "smoothness [N²·m²]",
-]
 
 
 def scenario_lines(rows: Sequence[Row], level: str = "###") -> list[str]:
@@ -401,19 +392,7 @@ def readme_markers(path: Path) -> tuple[list[str], int, int]:
     Raises:
         ValueError: the file is missing, lacks either marker line, or has them out of order.
     """
-    if not path.is_file():
-        raise ValueError(f"--readme {str(path)!r}: no such file")
-    text = path.read_text(encoding="utf-8").split("\n")
-    try:
-        begin, end = text.index(README_BEGIN), text.index(README_END)
-    except ValueError:
-        raise ValueError(
-            f"{path} needs the lines {README_BEGIN!r} and {README_END!r} around the block"
-            " that --readme rewrites"
-        ) from None
-    if end < begin:
-        raise ValueError(f"{path}: {README_END!r} comes before {README_BEGIN!r}")
-    return text, begin, end
+    return files.marked_block(path, README_BEGIN, README_END)
 
 
 def update_readme(path: Path, lines: Sequence[str]) -> None:
@@ -422,12 +401,10 @@ def update_readme(path: Path, lines: Sequence[str]) -> None:
     Raises:
         ValueError: as :func:`readme_markers`.
     """
-    text, begin, end = readme_markers(path)
-    block = [README_BEGIN, "", *lines]
-    while block[-1] == "":
+    block = ["", *lines]
+    while block and block[-1] == "":
         block.pop()
-    text[begin : end + 1] = [*block, "", README_END]
-    files.write_text(path, "\n".join(text))
+    files.replace_block(path, README_BEGIN, README_END, [*block, ""])
 
 
 TIMING_BEGIN = "<!-- compare-timing:begin -->"
@@ -442,15 +419,13 @@ def update_timing(path: Path, command: str, line: str) -> bool:
     Returns:
         Whether ``path`` has the block (nothing is written otherwise).
     """
-    text = path.read_text(encoding="utf-8").split("\n")
-    if TIMING_BEGIN not in text or TIMING_END not in text:
+    try:
+        text, begin, end = files.marked_block(path, TIMING_BEGIN, TIMING_END)
+    except ValueError:
         return False
-    begin, end = text.index(TIMING_BEGIN), text.index(TIMING_END)
     key = f"- `{command}`:"
     kept = [x for x in text[begin + 1 : end] if x.startswith("- `") and not x.startswith(key)]
-    lines = sorted([*kept, f"{key} {line}"])
-    text[begin : end + 1] = [TIMING_BEGIN, *lines, TIMING_END]
-    files.write_text(path, "\n".join(text))
+    files.replace_block(path, TIMING_BEGIN, TIMING_END, sorted([*kept, f"{key} {line}"]))
     return True
 
 

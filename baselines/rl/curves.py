@@ -140,12 +140,7 @@ def write_readme_table(readme: Path, lines: list[str]) -> None:
     Raises:
         ValueError: the file lacks either marker line.
     """
-    text = readme.read_text(encoding="utf-8").split("\n")
-    if MODELS_BEGIN not in text or MODELS_END not in text:
-        raise ValueError(f"{readme} needs the lines {MODELS_BEGIN!r} and {MODELS_END!r}")
-    begin, end = text.index(MODELS_BEGIN), text.index(MODELS_END)
-    text[begin : end + 1] = [MODELS_BEGIN, *lines, MODELS_END]
-    files.write_text(readme, "\n".join(text))
+    files.replace_block(readme, MODELS_BEGIN, MODELS_END, lines)
 
 
 def main(argv: list[str] | None = None) -> None:
