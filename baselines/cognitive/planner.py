@@ -52,8 +52,9 @@ from gym_cnc.trajectories import Reference
 CostFn = Callable[[FloatArray], FloatArray]
 """A fitness vectorised over particles: (n_particles, d) positions -> (n_particles,) costs."""
 
-# Footprint radius of the robot (RobotParams.footprint_radius, 0.06 m) plus a 0.04 m margin.
-DEFAULT_INFLATE = 0.10
+# The obstacle margin [m]: the robot's footprint radius (RobotParams.footprint_radius) plus a
+# margin for the tracking error; chosen on the dev split by python -m baselines.cognitive.tune.
+DEFAULT_INFLATE = 0.08
 
 
 # --------------------------------------------------------------------------------------- PSO
@@ -319,9 +320,9 @@ class PlannerParams:
     """Settings of the re-planner (the paper gives none of them).
 
     Attributes:
-        inflate: margin the obstacles are grown by [m]: the robot's footprint radius (0.06 m)
-            plus 0.04 m for the tracking error (NOTES.md §5); with 0.02 m the robot passes the
-            square's obstacle 15 mm away (seed 0), with 0.04 m 36 mm.
+        inflate: margin the obstacles are grown by [m]: the robot's footprint radius plus a
+            margin for the tracking error (NOTES.md §5). The default is chosen on the dev split
+            by ``python -m baselines.cognitive.tune`` (``baselines/cognitive/data/tuning.json``).
         p: steepness of the obstacle model, eq. 29 [m].
         v_max: V_Imax of eq. 37 [m/s]; 0.3 m/s is a little above the lemniscate's fastest
             reference speed (0.268 m/s).
@@ -330,10 +331,14 @@ class PlannerParams:
         extend: samples added on each side of the paper's start/end window before planning
             (clipped at the reference's ends and at the neighbouring windows). The paper's
             window starts one sample before the obstacle, so the shortest detour has to turn
-            by up to 65° within a sample; over a longer window it can leave the path gently.
+            sharply within a sample; over a longer window it can leave the path gently, at the
+            cost of re-planning more of it. The default is chosen on the dev split by
+            ``python -m baselines.cognitive.tune`` (``baselines/cognitive/data/tuning.json``).
         smoothness: weight of the turning term S of :func:`detour_cost` [m/rad²]; 0 is the
             paper's fitness (length only). With ``extend`` > 0 and no turning term, the
-            shortest detour of a curved stretch cuts across it (the lemniscate's lobe).
+            shortest detour of a curved stretch cuts across it (the lemniscate's lobe). The
+            default is chosen on the dev split by ``python -m baselines.cognitive.tune``
+            (``baselines/cognitive/data/tuning.json``).
         search_range: R, the largest offset from the path [m]; ``None`` for 1.5 times the
             farthest vertex of the obstacles met from its nearest window sample plus 0.05 m.
         check_segment_speed: also require every segment's |Δposition| / Ts < v_max, not only
@@ -345,8 +350,8 @@ class PlannerParams:
     p: float = 0.01
     v_max: float = 0.3
     max_widen: int = 10
-    extend: int = 8
-    smoothness: float = 0.3
+    extend: int = 4
+    smoothness: float = 1.0
     search_range: float | None = None
     check_segment_speed: bool = False
     pso: PSOParams = dataclasses.field(default_factory=PSOParams)

@@ -12,7 +12,7 @@
    (re-planned) reference sample q_r(k+1) and q_m(k+1); eq. 12 with v_r, omega_r of sample k+1;
    the acceleration of the chosen law; the torque by the inverse dynamics. The torque and the
    prediction depend on each other, so the loop is iterated (``iterations`` times, from the
-   previous step's torque; it contracts: ∂a/∂a ≈ -k_x Ts / 2 ≈ -0.4);
+   previous step's torque; it contracts: ∂a/∂a ≈ -k_x Ts / 2, of magnitude below 1);
 4. the gains k* by pole placement (eqs. 19–21) at v_r(k+1), omega_r(k+1), with the lateral
    damping floor k_theta >= 2 xi sqrt(k_y) (``feedback.GainDesign.lateral_damping``), plus Δk by
    gradient descent (eq. 22) on J = ½ |q_r(k+1) - q_m(k+1)|² through the identifier's torque
@@ -65,17 +65,21 @@ Pose = tuple[float, float, float]
 
 
 def default_design(dt: float) -> GainDesign:
-    """The tuned pole placement: xi = 0.7, omega_n = 0.8 rad/s, k_y <= 60, lateral damping.
+    """The shipped pole placement: xi = 0.7, the tuned omega_n and k_y cap, lateral damping.
 
-    Chosen on the four paper scenarios, seeds 0–4 (docs/controller.md): omega_n = 0.8 and 1.0
-    give nearly the same tracking; caps on k_y of 15 and 30 leave 10 mm and 27 mm of clearance
-    to the square's obstacle (seed 0) against 36 mm with 60; k_x <= 4 never binds (eq. 20 gives
-    about 1.6–1.7 at these speeds); k_theta <= 12 lets the lateral damping floor
-    2 xi sqrt(k_y) reach 10.8 at k_y = 60.
+    ``natural_frequency`` and the k_y cap (``gain_max[1]``) are chosen on the dev split of the
+    comparison (``baselines.comparison.scenarios.DEV_SCENARIOS``) by ``python -m
+    baselines.cognitive.tune``, which records the scenarios, the seeds and every candidate's
+    score in ``baselines/cognitive/data/tuning.json``. xi is inside NOTES.md §4's range; the k_x
+    cap stays above what eq. 20 gives at the paths' speeds, and the k_theta cap leaves room for
+    the lateral damping floor 2 xi sqrt(k_y) at the largest k_y cap the tuner tries.
+
+    Args:
+        dt: Ts [s].
     """
     return GainDesign(
         damping=0.7,
-        natural_frequency=0.8,
+        natural_frequency=1.0,
         dt=dt,
         gain_max=(4.0, 60.0, 12.0),
         lateral_damping=True,
