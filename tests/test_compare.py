@@ -440,6 +440,9 @@ def test_atomic_writes_keep_the_old_file_on_failure(tmp_path: Path) -> None:
         raise RuntimeError("disk full")
     assert target.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    assert target.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777  # not private
 
 
 def test_planned_reference_starts_at_the_original_first_sample() -> None:

@@ -72,6 +72,11 @@ def _assert_clear(
 # ------------------------------------------------------------------------------------ PSO
 
 
+# The planner the mechanism tests below were written for (the earlier defaults: a 0.10 m margin,
+# windows extended by 8 samples): their sample indices follow from it.
+WIDE = PlannerParams(inflate=0.10, extend=8, smoothness=0.3)
+
+
 def test_pso_finds_shifted_sphere_optimum() -> None:
     params = PSOParams(n_particles=30, n_iterations=150)
     best, value, history = minimize(
@@ -180,7 +185,7 @@ def _left_normal(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def test_square_paper_obstacle() -> None:
-    params = PlannerParams()
+    params = WIDE
     obstacle = PAPER_OBSTACLES["square"]  # x in [0.4, 0.6], y in [-0.05, 0.05]
     ref = square()  # the first side runs along +x, sample k at x = 0.0625 k
     result = replan(ref, [obstacle], params, rng=np.random.default_rng(0))
@@ -221,7 +226,7 @@ def test_square_vertical_side(size: tuple[float, float], crossing: Crossing) -> 
     """On the side x = 1 the paper's even-x spacing is impossible; the normal search works."""
     obstacle = rectangle((1.0, 0.5), size)
     ref = square()
-    result = replan(ref, [obstacle], rng=np.random.default_rng(0))
+    result = replan(ref, [obstacle], WIDE, rng=np.random.default_rng(0))
     _assert_clear(result, [obstacle])
     (detour,) = result.detours
     assert detour.crossing == crossing
@@ -234,9 +239,9 @@ def test_square_vertical_side(size: tuple[float, float], crossing: Crossing) -> 
         atol=1e-12,
     )
     np.testing.assert_allclose(detour.via_points[:, 1], ref.y[detour.start + 1 : detour.end])
-    beside = np.abs(detour.via_points[:, 1] - 0.5) < size[1] / 2 + DEFAULT_INFLATE
+    beside = np.abs(detour.via_points[:, 1] - 0.5) < size[1] / 2 + WIDE.inflate
     assert np.count_nonzero(beside) >= crossing.phi
-    assert np.all(np.abs(detour.via_points[beside, 0] - 1.0) >= size[0] / 2 + DEFAULT_INFLATE)
+    assert np.all(np.abs(detour.via_points[beside, 0] - 1.0) >= size[0] / 2 + WIDE.inflate)
 
 
 def test_keeps_the_shorter_side() -> None:
@@ -385,7 +390,7 @@ def test_neighbouring_crossings_are_merged(
     cannot be reached without cutting the box.
     """
     obstacles = [rectangle((0.51, 0.0), (0.2, 0.1)), rectangle((0.91, 0.0), (0.1, 0.1))]
-    result = replan(waypoints(ends), obstacles, rng=np.random.default_rng(0))
+    result = replan(waypoints(ends), obstacles, WIDE, rng=np.random.default_rng(0))
     _assert_clear(result, obstacles)
     assert list(result.crossings) == crossings
     (detour,) = result.detours
@@ -423,7 +428,7 @@ def test_stop_short_is_the_plan_when_it_worked() -> None:
 
 def test_stop_short_before_an_obstacle_on_the_end() -> None:
     path = waypoints(LINE)
-    result = replan(path, [END_BOX])
+    result = replan(path, [END_BOX], WIDE)
     assert not result.ok and result.crossings == (Crossing(16, 21),)
     reference, sample = stop_short(result, (0.0, 0.0, 0.0))
     assert sample == 16  # x = 1.0, 0.05 m short of the inflated box
@@ -433,27 +438,27 @@ def test_stop_short_before_an_obstacle_on_the_end() -> None:
     np.testing.assert_array_equal(reference.y, 0.0)
     np.testing.assert_array_equal(reference.v[17:], 0.0)  # held: v_r = omega_r = 0
     np.testing.assert_array_equal(reference.omega[17:], 0.0)
-    assert not np.any(ObstacleMap([END_BOX]).contains(_dense(reference), margin=DEFAULT_INFLATE))
+    assert not np.any(ObstacleMap([END_BOX]).contains(_dense(reference), margin=WIDE.inflate))
 
 
 def test_stop_short_keeps_the_detours_that_worked() -> None:
     path = waypoints([[0.0, 0.0, 0.0], [20.0, 2.5, 0.0]])
     boxes = [rectangle((1.0, 0.0), (0.2, 0.1)), rectangle((2.5, 0.0), (0.2, 0.2))]
-    result = replan(path, boxes, rng=np.random.default_rng(0))
+    result = replan(path, boxes, WIDE, rng=np.random.default_rng(0))
     # Inflated: x in [0.8, 1.2] (samples 13..19 inside) and x > 2.3 (samples 37..40).
     assert result.crossings == (Crossing(12, 20), Crossing(36, 41))
     assert [d.ok for d in result.detours] == [True, False]
     reference, sample = stop_short(result)
     assert sample == 36
     np.testing.assert_array_equal(reference.y[:37], result.reference.y[:37])
-    assert np.max(np.abs(reference.y[13:20])) >= 0.05 + DEFAULT_INFLATE  # round the first box
+    assert np.max(np.abs(reference.y[13:20])) >= 0.05 + WIDE.inflate  # round the first box
     np.testing.assert_array_equal(reference.x[36:], 2.25)
     np.testing.assert_array_equal(reference.v[37:], 0.0)
-    assert not np.any(ObstacleMap(boxes).contains(_dense(reference), margin=DEFAULT_INFLATE))
+    assert not np.any(ObstacleMap(boxes).contains(_dense(reference), margin=WIDE.inflate))
 
 
 def test_stop_short_holds_the_origin_when_the_first_sample_is_blocked() -> None:
-    result = replan(waypoints(LINE), [START_BOX])
+    result = replan(waypoints(LINE), [START_BOX], WIDE)
     assert not result.ok and result.crossings == (Crossing(-1, 4),)
     reference, sample = stop_short(result, (0.0, -0.3, 0.0))
     assert sample == 0
