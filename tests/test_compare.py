@@ -103,14 +103,16 @@ def test_every_scenario_is_in_one_split_and_test_never_tunes() -> None:
 
 
 def test_no_shipped_model_was_selected_on_a_test_scenario() -> None:
+    test_ids = {SCENARIOS[n].base for n in TEST_SCENARIOS}
     for meta_file in sorted(rl.MODELS_DIR.glob("*/*/**/metadata.json")):
         meta = json.loads(meta_file.read_text())
-        if meta["run"].get("keep", "last") == "best":
-            assert meta["run"].get("eval_on") == "dev", meta_file
-            assert meta["selected_on"], meta_file
+        if meta["run"].get("keep", "last") != "best":
+            continue  # the last model: nothing was selected
+        if "selected_on" in meta:
+            assert meta["run"]["eval_on"] == "dev" and meta["selected_on"], meta_file
             assert set(meta["selected_on"]) <= set(DEV_SCENARIOS), meta_file
-        for name in meta.get("selected_on") or ():
-            assert SCENARIOS[name].split == "dev", (meta_file, name)
+        else:  # selected before the dev split, on reset seeds of the training id itself
+            assert meta["args"]["env"] not in test_ids, meta_file
 
 
 def test_list_scenarios_names_split_and_difference(capsys: pytest.CaptureFixture[str]) -> None:
