@@ -448,9 +448,12 @@ def test_atomic_writes_keep_the_old_file_on_failure(tmp_path: Path) -> None:
 
 
 def test_planned_reference_starts_at_the_original_first_sample() -> None:
+    from baselines.cognitive.planner import PlannerParams
+
     spec = SCENARIOS["square-obstacle-paper"]
     env = spec.make_env()
-    agent = make_policy("cognitive", env, seed=0)
+    # A window extended to sample 0, so that the planner moves sample 0 to the robot's start.
+    agent = make_policy("cognitive", env, seed=0, planner=PlannerParams(extend=8))
     rollout(env, agent, seed=0)
     original = env.unwrapped.task.reference  # type: ignore[attr-defined]
     planned = jobs.planned_reference(agent, original)

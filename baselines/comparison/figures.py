@@ -29,6 +29,7 @@ from gym_cnc.rendering import plot_episode, plot_task
 
 # tab10 without its grey (C7), which is the reference's colour.
 _PALETTE = ("C0", "C1", "C2", "C3", "C4", "C5", "C6", "C8", "C9")
+_MARGIN = 0.4  # [m] shown around the reference in the path panel
 COLORS: dict[str, str] = {name: _PALETTE[i % len(_PALETTE)] for i, name in enumerate(POLICIES)}
 
 
@@ -89,6 +90,9 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
             label=f"re-planned ({', '.join(names)})",
             zorder=3.6,
         )
+    errors: list[np.ndarray] = []
+    speeds: list[np.ndarray] = []
+    turns: list[np.ndarray] = []
     for result in results:
         episode = result.episode
         assert episode is not None, result.job
@@ -97,6 +101,9 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
         plot_episode(task, episode.pose, path_ax, label=name, color=color, draw_task=False)
         t = episode.time
         error = np.hypot(*(episode.reference_pose[:, :2] - episode.pose[:, :2]).T)
+        errors.append(error)
+        speeds.append(episode.velocity[:, 0])
+        turns.append(episode.velocity[:, 1])
         error_ax.plot(t, error, color=color, linewidth=1.2)
         speed_ax.plot(t, episode.velocity[:, 0], color=color, linewidth=1.2)
         turn_ax.plot(t, episode.velocity[:, 1], color=color, linewidth=1.2)
@@ -110,6 +117,16 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
     handles, labels = path_ax.get_legend_handles_labels()
     figure.legend(handles, labels, loc="outside upper center", ncols=7, fontsize=9, frameon=False)
     path_ax.set_title(f"{scenario}: paths (seed {seed}; o start, disc end, x collision)")
+    # A policy that leaves the arena would shrink everyone else's path and curves to a dot:
+    # show the task's surroundings, and clip the curves to what the tracking policies reach.
+    x0, x1, y0, y1 = task.reference.bounds()
+    path_ax.set_xlim(x0 - _MARGIN, x1 + _MARGIN)
+    path_ax.set_ylim(y0 - _MARGIN, y1 + _MARGIN)
+    path_ax.set_aspect("equal", adjustable="box")
+    for ax, curves in ((error_ax, errors), (speed_ax, speeds), (turn_ax, turns)):
+        values = np.abs(np.concatenate(curves)) if curves else np.zeros(1)
+        bound = 1.2 * max(float(np.quantile(values, 0.98)), 1e-3)
+        ax.set_ylim(0.0 if ax is error_ax else -bound, bound)
     for ax, title, unit in (
         (error_ax, "tracking error |p_r - p|", "[m]"),
         (speed_ax, "linear velocity v", "[m/s]"),
@@ -150,6 +167,9 @@ def aggregate_figure(aggregates: Sequence[Row], title: str) -> Any:
     rmse_ax.set_xscale("log")
     rmse_ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     rmse_ax.xaxis.set_minor_formatter(NullFormatter())
+    low = min(a["iqm_position_rmse_ci"][0] for a in order)
+    ticks = [t for t in (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0) if t >= 0.5 * low]
+    rmse_ax.set_xticks(ticks)
     rate_ax.set_xlim(-2, 102)
     rmse_ax.set_yticks(y, [a["policy"] for a in order])
     figure.suptitle(title, fontsize=10)
