@@ -1,8 +1,10 @@
 """Learning curves of the shipped RL models: ``python -m baselines.rl.curves --out FILE``.
 
 Reads ``evaluations.csv`` of every model under ``baselines/models/<algo>/<EnvName>/`` (written by
-``train.py`` during training: the deterministic policy's tracking MSE, eq. 41, on reset seed 0,
-every ``eval_freq`` steps) and draws one panel per env id: position MSE (x + y) and heading MSE
+``train.py`` during training: the deterministic policy's mean tracking MSE, eq. 41, over its
+evaluation episodes, every ``eval_freq`` steps: the dev scenarios derived from the training id,
+or, for a model trained before the dev split, the training id's reset seed 0; ``--table`` says
+which) and draws one panel per env id: position MSE (x + y) and heading MSE
 against environment steps, log-log, one colour per algorithm. Collided evaluations are marked
 with a cross (their MSE covers only the steps before the collision).
 
@@ -92,7 +94,9 @@ MODELS_END = "<!-- models:end -->"
 def _evaluated_on(meta: dict[str, object]) -> str:
     scenarios = meta.get("evaluated_on")
     if not isinstance(scenarios, list):  # trained before evaluation moved to the dev split
-        return f"`{meta['args']['env']}` seed 0 (train)"  # type: ignore[index]
+        n = int(meta["run"].get("eval_episodes", 1))  # type: ignore[attr-defined]
+        seeds = "seed 0" if n == 1 else f"seeds 0–{n - 1}"
+        return f"`{meta['args']['env']}` {seeds} (train)"  # type: ignore[index]
     return f"{len(scenarios)} dev scenario(s)"
 
 
