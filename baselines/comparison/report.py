@@ -25,7 +25,7 @@ from typing import Any
 from baselines import files
 from baselines.comparison.jobs import JobResult, inputs
 from baselines.comparison.scenarios import SCENARIOS
-from baselines.comparison.summary import Row
+from baselines.comparison.summary import MSE_KEYS, Row
 
 # The paper's Table 1 (docs/paper-notes.md): MSE (x, y, theta) [m², m², rad²], paths with obstacle.
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float, float]]] = {
@@ -38,22 +38,7 @@ PAPER_TABLE1: dict[str, dict[str, tuple[float, float, float]]] = {
         "experiment": (0.062, 0.090, 0.0339),
     },
 }
-EPISODE_COLUMNS: tuple[str, ...] = (
-    "policy",
-    "scenario",
-    "split",
-    "train_seed",
-    "episode_seed",
-    "mse_x",
-    "mse_y",
-    "mse_theta",
-    "replanned_mse_x",
-    "replanned_mse_y",
-    "replanned_mse_theta",
-    "completed",
-    "collided",
-    "terminated",
-    "steps",
+EPISODE_METRICS: tuple[str, ...] = (
     "min_clearance",
     "collision_steps",
     "peak_torque",
@@ -61,6 +46,19 @@ EPISODE_COLUMNS: tuple[str, ...] = (
     "torque_smoothness",
     "mean_speed",
     "peak_angular_speed",
+)
+EPISODE_COLUMNS: tuple[str, ...] = (
+    "policy",
+    "scenario",
+    "split",
+    "train_seed",
+    "episode_seed",
+    *MSE_KEYS,
+    "completed",
+    "collided",
+    "terminated",
+    "steps",
+    *EPISODE_METRICS,
     "replan",
 )
 
@@ -454,12 +452,12 @@ def episode_rows(results: Iterable[JobResult]) -> list[Row]:
                 "split": SCENARIOS[r.job.scenario].split,
                 "train_seed": r.job.train_seed,
                 "episode_seed": r.job.episode_seed,
-                **{k: m.get(k) for k in EPISODE_COLUMNS[5:11]},
+                **{k: m.get(k) for k in MSE_KEYS},
                 "completed": bool(m["truncated"]) and not bool(m["terminated"]),
                 "collided": bool(m["collided"]),
                 "terminated": bool(m["terminated"]),
                 "steps": int(m["steps"]),
-                **{k: m[k] for k in EPISODE_COLUMNS[14:22]},
+                **{k: m[k] for k in EPISODE_METRICS},
                 "replan": r.replan,
             }
         )

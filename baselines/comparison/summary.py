@@ -42,13 +42,16 @@ CONFIDENCE = 0.95
 RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 FAILURE_RMSE = 1.0  # [m] the position RMSE a failed episode is scored with in the aggregate
-MEAN_KEYS: tuple[str, ...] = (
+MSE_KEYS: tuple[str, ...] = (
     "mse_x",
     "mse_y",
     "mse_theta",
     "replanned_mse_x",
     "replanned_mse_y",
     "replanned_mse_theta",
+)
+MEAN_KEYS: tuple[str, ...] = (
+    *MSE_KEYS,
     "min_clearance",
     "peak_torque",
     "rms_torque",
