@@ -396,11 +396,11 @@ def main(args: Args) -> dict[str, Any]:
         f" {os.cpu_count()} CPU(s). Wall-clock times: they differ from run to run.",
     ]
     report.write_timing(out / "timing.md", results, policies, timing_header)
-    quick_default = command == "python -m baselines.compare --quick"
-    if args.readme is not None and command in ("python -m baselines.compare", quick_default):
+    full, quick = "python -m baselines.compare", "python -m baselines.compare --quick"
+    if args.readme is not None and command in (full, quick):
         cost = f"{len(jobs)} episodes in {elapsed:.0f} s on {os.cpu_count()} CPU(s) (last run)"
         report.update_timing(Path(args.readme), command, cost)
-    if args.readme is not None and not quick_default:
+    if args.readme is not None and command != quick:
         readme = Path(args.readme)
         here = readme.resolve().parent
         shown = [p for p in figure_paths if p.stem in ("aggregate", "lemniscate-obstacle-paper")]

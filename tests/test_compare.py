@@ -483,3 +483,19 @@ def test_timing_block_keeps_one_line_per_command(tmp_path: Path) -> None:
     plain.write_text("no block\n")
     assert not report.update_timing(plain, "python -m baselines.compare", "x")
     assert plain.read_text() == "no block\n"
+
+
+def test_quick_readme_sets_only_its_timing_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    readme = tmp_path / "README.md"
+    block = f"{report.README_BEGIN}\nresults\n{report.README_END}"
+    readme.write_text(f"{block}\n{report.TIMING_BEGIN}\n{report.TIMING_END}\n")
+    monkeypatch.setattr("baselines.comparison.scenarios.QUICK_SCENARIOS", ("square-paper",))
+    monkeypatch.setitem(compare.SCENARIO_GROUPS, "quick", ("square-paper",))
+    monkeypatch.setattr(compare, "select_policies", lambda names, s: (("backstepping",), {}))
+    main(Args(quick=True, workers=1, figures=False, progress=False, readme=str(readme)))
+    text = readme.read_text()
+    assert text.startswith(block)  # the results are the full run's, never the quick one's
+    assert "- `python -m baselines.compare --quick`: 1 episodes in " in text
