@@ -427,3 +427,12 @@ def _first_layers(policy: Any) -> list[Any]:
     return [
         m for m in policy.modules() if isinstance(m, torch.nn.Linear) and m.in_features in (21, 23)
     ]
+
+
+def test_shipped_readme_models_block_is_the_generated_table() -> None:
+    """The README's models table is what ``python -m baselines.rl.curves --readme`` writes."""
+    from baselines import files
+    from baselines.rl.curves import MODELS_BEGIN, MODELS_END, models_table
+
+    text, begin, end = files.marked_block(ROOT / "README.md", MODELS_BEGIN, MODELS_END)
+    assert text[begin + 1 : end] == models_table()

@@ -128,7 +128,12 @@ def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
             f" (kept {selected})" if selected != meta["timesteps"] else ""
         )
         chooser = meta.get("selected_on")
-        chosen = ", ".join(chooser) if chooser else "— (last)"
+        if chooser:
+            chosen = ", ".join(chooser)
+        elif meta["run"].get("keep") == "best":  # selected before the dev split existed
+            chosen = "its own evaluations (train)"
+        else:
+            chosen = "— (last)"
         failed = max(final["collided"], final["terminated"])
         lines.append(
             f"| {args['algo']} | `{args['env']}` | {meta['seed']} | {steps} | {chosen} "
