@@ -37,9 +37,11 @@ PAPER_OBSTACLES: dict[str, FloatArray] = {
     "square": rectangle((0.5, 0.0), (0.2, 0.1)),
 }
 
+# Registered kwargs are plain JSON values (lists, not tuples or arrays), so that a spec survives
+# ``EnvSpec.to_json``/``from_json`` unchanged and two specs compare with ``==``.
 _PAPER: dict[str, dict[str, Any]] = {
-    "Lemniscate": {"trajectory": "lemniscate", "initial_pose": (0.75, -0.25, math.pi / 2)},
-    "Square": {"trajectory": "square", "initial_pose": (0.0, -0.1, 0.0)},
+    "Lemniscate": {"trajectory": "lemniscate", "initial_pose": [0.75, -0.25, math.pi / 2]},
+    "Square": {"trajectory": "square", "initial_pose": [0.0, -0.1, 0.0]},
 }
 _STEPS = {"Lemniscate": 100, "Square": 64}
 
@@ -62,7 +64,7 @@ def register_envs() -> None:
     for name, kwargs in _PAPER.items():
         for suffix, obstacles in (
             ("", None),
-            ("Obstacle", [PAPER_OBSTACLES[kwargs["trajectory"]]]),
+            ("Obstacle", [PAPER_OBSTACLES[kwargs["trajectory"]].tolist()]),
         ):
             env_id = f"gym_cnc/{name}{suffix}-v0"
             if env_id in gym.registry:
