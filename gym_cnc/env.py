@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gym_cnc import dynamics
+from gym_cnc.actions import ActionMode, parse_action_mode
 from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.randomization import EpisodeRandomization, parse_randomization
 from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
@@ -35,11 +36,18 @@ INFO_KEYS: tuple[str, ...] = (
     "clearance",
     "tracking_error",
 )  # every reset's and step's info; steps add reward_<term>
-_UNSET: Any = object()  # "not given": the scenario file's value, else "velocity"
+_UNSET: Any = object()  # "not given": the scenario file's value, else the default
 
 
-def observation_names(preview_steps: Sequence[int], n_rays: int) -> list[str]:
-    """Names of the observation entries, in order (see :class:`TrackingEnv`)."""
+def observation_names(
+    preview_steps: Sequence[int],
+    n_rays: int,
+    action_labels: tuple[str, str] = ("action_left", "action_right"),
+) -> list[str]:
+    """Names of the observation entries, in order (see :class:`TrackingEnv`).
+
+    ``action_labels`` names entries 8 and 9, the previous action: ``ActionMode.labels``.
+    """
     names = [
         "e_x",
         "e_y",
@@ -49,8 +57,7 @@ def observation_names(preview_steps: Sequence[int], n_rays: int) -> list[str]:
         "omega_ref",
         "v",
         "omega",
-        "action_left",
-        "action_right",
+        *action_labels,
     ]
     for k in preview_steps:
         names += [f"preview{k}_x", f"preview{k}_y"]
@@ -87,15 +94,19 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Action space
 
-    ``Box(-1, 1, (2,), float32)``: normalised wheel torques. Values outside [-1, 1] are clipped;
-    NaN or infinite values raise ``ValueError``.
+    ``Box(-1, 1, (2,), float32)``. Values outside [-1, 1] are clipped; NaN or infinite values
+    raise ``ValueError``. What the two entries mean is the ``action_mode``
+    (``gym_cnc.actions``):
 
-    | index | action  | physical value                        |
-    |-------|---------|---------------------------------------|
-    | 0     | a_L     | tau_L = a_L · torque_limit [N·m]      |
-    | 1     | a_R     | tau_R = a_R · torque_limit [N·m]      |
+    | mode             | index 0                          | index 1                              |
+    |------------------|----------------------------------|--------------------------------------|
+    | torque (default) | tau_L = a_0 · torque_limit [N·m] | tau_R = a_1 · torque_limit [N·m]     |
+    | velocity         | v_c = a_0 · max_speed [m/s]      | omega_c = a_1 · max_turn_rate [rad/s] |
 
-    A larger right torque turns the robot counter-clockwise (see ``gym_cnc.dynamics``).
+    In velocity mode an inverse-dynamics servo on the nominal robot picks the torques that
+    reach (v_c, omega_c) at the end of the period, saturated at the torque limit with priority
+    to turning (defaults 0.4 m/s and 1.5 rad/s). The torque mode is the paper's input. A larger
+    right torque turns the robot counter-clockwise (see ``gym_cnc.dynamics``).
 
     ## Observation space
 
@@ -112,7 +123,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     | 5       | omega_ref       | omega_r of the current sample (eq. 8)                | rad/s |
     | 6       | v               | linear velocity                                      | m/s   |
     | 7       | omega           | angular velocity                                     | rad/s |
-    | 8, 9    | action_left/right | the previous (clipped) action, 0 after reset       | -     |
+    | 8, 9    | action_left/right | the previous (clipped) action, 0 after reset;    | -     |
+    |         |                 | ``command_v``/``command_omega`` in velocity mode     |       |
     | 10, 11  | preview1_x/y    | reference k+1 steps ahead minus position, robot frame | m    |
     | 12, 13  | preview2_x/y    | the same 2 steps ahead                               | m     |
     | 14, 15  | preview4_x/y    | the same 4 steps ahead                               | m     |
@@ -126,7 +138,10 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     The sum of the named terms of ``gym_cnc.rewards`` (position, heading, effort, smoothness,
     collision), each reported in ``info`` as ``reward_<name>``::
 
-        r = exp(-d / 0.2) + 0.25 exp(-|e_theta| / 0.5) - 0.05 |a|²/2 - 0.05 |Δa|²/8 - 10 [collided]
+        r = exp(-d / 0.2) + 0.25 exp(-|e_theta| / 0.5) - 0.05 |u|²/2 - 0.05 |Δu|²/8 - 10 [collided]
+
+    with u = (tau_L, tau_R) / torque_limit the applied torque (in torque mode the clipped action),
+    so the reward is the same function of the physics in every action mode.
 
     ## Starting state
 
@@ -184,13 +199,17 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     * ``scenario``: a YAML file holding any of the above (keywords given too override it).
     * ``randomize``: what to draw per episode (see Starting state); default None, nothing. A
       start offset that could put the footprint inside an obstacle raises ``ValueError``.
+    * ``action_mode``: ``"torque"`` (default), ``"velocity"``, a mapping of
+      :class:`gym_cnc.actions.ActionMode`'s fields (``{"name": "velocity", "max_speed": 0.3}``)
+      or an ``ActionMode``; also a scenario file key.
     * ``terminate_on_collision`` (True), ``arena_margin`` (1.0 m), ``reward_weights``,
       ``sensor_angles``, ``sensor_range`` (1.0 m), ``preview_steps``, ``quadrature_panels`` (1),
       ``render_mode`` (``"rgb_array"`` or ``"human"``).
 
     ## Version history
 
-    * v0: initial version; ``randomize`` added later, off by default (episodes unchanged).
+    * v0: initial version; ``randomize`` and ``action_mode`` added later, off and ``"torque"``
+      by default (episodes unchanged).
 
     ## Example
 
@@ -227,9 +246,14 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         quadrature_panels: int = 1,
         render_mode: str | None = None,
         randomize: EpisodeRandomization | Mapping[str, Any] | None = None,
+        action_mode: ActionMode | Mapping[str, Any] | str | None = _UNSET,
     ) -> None:
         self.randomization: EpisodeRandomization = parse_randomization(randomize)
         options: dict[str, Any] = load_scenario_file(scenario) if scenario is not None else {}
+        if action_mode is _UNSET:
+            action_mode = options.get("action_mode")
+        options.pop("action_mode", None)
+        self.action_mode: ActionMode = parse_action_mode(action_mode)
         given = {
             "trajectory": trajectory,
             "obstacles": obstacles,
@@ -338,7 +362,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self._ref_rows = ref.as_array().tolist()  # plain floats for the hot path
         self._last = ref.num_samples - 1
         self._robot = scenario.robot
-        self._limit = scenario.robot.torque_limit
+        self._nominal = scenario.nominal_robot
         self._quadrature = dynamics.Quadrature.make(scenario.control_dt, self.quadrature_panels)
 
     def _reset_state(self) -> None:
@@ -347,6 +371,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self._k = 0
         self._action = (0.0, 0.0)
         self._torque = (0.0, 0.0)
+        self._effort = (0.0, 0.0)  # the torque / torque_limit, for the reward
         self.path: list[tuple[float, float]] = [(x, y)]
 
     # -- Gymnasium API ---------------------------------------------------------------------
@@ -368,10 +393,15 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
-        a_left, a_right = self._clip_action(action)
-        previous = self._action
-        self._action = (a_left, a_right)
-        self._torque = (a_left * self._limit, a_right * self._limit)
+        self._action = self._clip_action(action)
+        previous = self._effort
+        self._torque, self._effort = self.action_mode.torques(
+            self._action,
+            (self._state[3], self._state[4]),
+            self._robot,
+            self._nominal,
+            self.scenario.control_dt,
+        )
         t0 = self._k * self.scenario.control_dt
         self._state = dynamics.step(
             self._state,
@@ -392,7 +422,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         terms = reward_terms(
             distance,
             wrap_angle(thr - theta),
-            self._action,
+            self._effort,
             previous,
             collided,
             self.reward_weights,
@@ -432,14 +462,14 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- pieces of the pipeline ------------------------------------------------------------
 
-    @staticmethod
-    def _clip_action(action: Any) -> tuple[float, float]:
+    def _clip_action(self, action: Any) -> tuple[float, float]:
         try:
             a_left, a_right = action
             a_left, a_right = float(a_left), float(a_right)
         except (TypeError, ValueError) as error:
+            labels = ", ".join(self.action_mode.labels)
             raise ValueError(
-                f"action must be two numbers (normalised tau_L, tau_R), got {action!r}"
+                f"action must be two numbers ({labels}, each in [-1, 1]), got {action!r}"
             ) from error
         if not (math.isfinite(a_left) and math.isfinite(a_right)):
             raise ValueError(f"action must be finite, got {action!r}")

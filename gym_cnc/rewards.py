@@ -5,15 +5,16 @@ The reward of one control step is the sum of five terms, each reported in ``info
 
     position   =  w_p · exp(-d / s_p)                 d: distance to the reference point [m]
     heading    =  w_h · exp(-|e_theta| / s_h)          e_theta: wrapped heading error [rad]
-    effort     = -w_e · (a_L² + a_R²) / 2              a: the clipped action in [-1, 1]
-    smoothness = -w_s · ((Δa_L)² + (Δa_R)²) / 8        Δa: change of action since last step
+    effort     = -w_e · (u_L² + u_R²) / 2              u: applied torque / limit, in [-1, 1]
+    smoothness = -w_s · ((Δu_L)² + (Δu_R)²) / 8        Δu: change of u since last step
     collision  = -w_c · [the footprint touches an obstacle]
 
 The two tracking terms are positive and bounded, so an agent never gains by ending an episode
 early (leaving the arena or crashing forfeits every later step's reward). Their exponential shape
 keeps a gradient at any distance. Spinning in place or circling away from the reference loses
 the position term, which dominates, and so scores well below tracking (``tests/test_env.py``).
-Each effort and smoothness term lies in [-w, 0].
+Each effort and smoothness term lies in [-w, 0]. u is the clipped action in the torque action
+mode; in every mode it is the physics, not the agent's output (``gym_cnc.actions``).
 """
 
 from __future__ import annotations
@@ -74,7 +75,8 @@ def reward_terms(
     Args:
         distance: position error [m] (floats, or arrays with ``xp=numpy``).
         heading_error: wrapped heading error [rad].
-        action: the clipped normalised torques (a_L, a_R).
+        action: the applied torques over the torque limit (u_L, u_R), in [-1, 1]; in the
+            torque action mode, the clipped action (``gym_cnc.actions``).
         previous_action: last step's (zero at reset).
         collided: whether the footprint touches an obstacle (bool or bool array).
         weights: the weights.

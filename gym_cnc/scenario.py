@@ -18,6 +18,10 @@ Scenario file (YAML; every key optional, unknown keys are errors)::
     disturbance: {mode: velocity, amplitude: [0.01, 0.01], frequency: 2.0, phase: 0.0}  # or none
     robot: {mass: 0.65, inertia: 0.36}    # any RobotParams field
     nominal_robot: {mass: 0.65}           # what the controller is told; default: robot
+    action_mode: velocity                 # or torque (default), or {name: velocity, max_speed: 0.3}
+
+``action_mode`` is the environment's (``gym_cnc.actions``), not part of the :class:`Scenario`;
+:func:`load_scenario_file` returns it with the rest and ``TrackingEnv`` takes it out.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ SCENARIO_KEYS: tuple[str, ...] = (
     "nominal_robot",
     "control_dt",
 )
+FILE_KEYS: tuple[str, ...] = (*SCENARIO_KEYS, "action_mode")  # what a scenario file may hold
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -245,6 +250,9 @@ def build_scenario(
 def load_scenario_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a scenario YAML file into keyword arguments for :func:`build_scenario`.
 
+    The result may also hold ``action_mode``, which is ``TrackingEnv``'s, not
+    :func:`build_scenario`'s.
+
     Raises:
         ValueError: the file cannot be parsed (with its name, line and column), is not a
             mapping, or has an unknown key.
@@ -270,13 +278,13 @@ def load_scenario_file(path: str | os.PathLike[str]) -> dict[str, Any]:
         data = {}
     if not isinstance(data, dict):
         raise ValueError(
-            f"scenario file {os.fspath(path)!r} must hold a mapping of {list(SCENARIO_KEYS)}, "
+            f"scenario file {os.fspath(path)!r} must hold a mapping of {list(FILE_KEYS)}, "
             f"got {type(data).__name__}"
         )
-    unknown = [k for k in data if k not in SCENARIO_KEYS]
+    unknown = [k for k in data if k not in FILE_KEYS]
     if unknown:
         raise ValueError(
             f"scenario file {os.fspath(path)!r} has unknown key(s) {unknown}; "
-            f"allowed: {list(SCENARIO_KEYS)}"
+            f"allowed: {list(FILE_KEYS)}"
         )
     return data

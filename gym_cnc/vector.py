@@ -79,12 +79,14 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     | attribute                 | value                                             |
     |---------------------------|---------------------------------------------------|
-    | single_action_space       | ``Box(-1, 1, (2,), float32)``: normalised (tau_L, tau_R) |
+    | single_action_space       | ``Box(-1, 1, (2,), float32)``: as the single env's |
     | action_space              | ``Box(-1, 1, (N, 2), float32)``                   |
     | single_observation_space  | the single env's ``Box(float32)``, (D,), D = 21 by default |
     | observation_space         | ``Box(float32)`` of shape (N, D)                  |
 
-    Actions are an (N, 2) array-like; each row is scaled to tau = a · torque_limit [N·m].
+    Actions are an (N, 2) array-like; each row means what the template's ``action_mode`` says
+    (``gym_cnc.actions``: tau = a · torque_limit [N·m] in the default torque mode, a commanded
+    (v, omega) reached by the servo in velocity mode, shared by all rows).
     Values outside [-1, 1] are clipped; NaN or infinite values (in any row, also one about to
     be reset) raise ``ValueError``, as does any other shape than (N, 2).
 
@@ -205,6 +207,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.template: TrackingEnv = template
         scenario = template.base_scenario
         self._robot = scenario.robot
+        self._nominal = scenario.nominal_robot
+        self._action_mode = template.action_mode
         self._disturbance: Disturbance | DisturbanceRows = scenario.disturbance
         # Each row its own amplitude and phase, when randomize may draw them.
         self._per_row_disturbance = template.randomization.active and scenario.disturbance.active
@@ -256,6 +260,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._k = np.zeros(n, dtype=np.int64)
         self._action = np.zeros((n, 2))
         self._torque = np.zeros((n, 2))
+        self._effort = np.zeros((n, 2))  # torque / torque_limit, for the reward
         self._prev_done = np.zeros(n, dtype=bool)
 
     # -- Gymnasium API ---------------------------------------------------------------------
@@ -310,7 +315,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         """Step every row; rows that ended at the previous step are reset instead.
 
         Args:
-            actions: (N, 2) normalised wheel torques (a_L, a_R), clipped to [-1, 1].
+            actions: (N, 2) normalised actions, clipped to [-1, 1]: wheel torques (a_L, a_R)
+                or, in velocity mode, commands (v_c, omega_c) (``gym_cnc.actions``).
 
         Returns:
             (observations (N, D) float32, rewards (N,), terminated (N,), truncated (N,), info).
@@ -324,9 +330,18 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         clipped = self._check_actions(actions)
         resetting = self._prev_done
         any_reset = bool(resetting.any())
-        previous = self._action
+        previous = self._effort
         self._action = clipped
-        self._torque = clipped * self._robot.torque_limit
+        (tau_l, tau_r), (u_l, u_r) = self._action_mode.torques(
+            (clipped[:, 0], clipped[:, 1]),
+            (self._state[3], self._state[4]),
+            self._robot,
+            self._nominal,
+            self._control_dt,
+            xp=np,
+        )
+        self._torque = np.stack((tau_l, tau_r), axis=1)
+        self._effort = np.stack((u_l, u_r), axis=1)
         self._state = self._integrate(self._state, self._torque, self._k)
         self._k = self._k + 1
         if any_reset:
@@ -344,7 +359,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         terms = reward_terms(
             distance,
             wrap_angle_batch(lookup[:, 0, 2] - theta),
-            (self._action[:, 0], self._action[:, 1]),
+            (self._effort[:, 0], self._effort[:, 1]),
             (previous[:, 0], previous[:, 1]),
             collided,
             self._weights,
@@ -481,6 +496,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._k[rows] = 0
         self._action[rows] = 0.0
         self._torque[rows] = 0.0
+        self._effort[rows] = 0.0
 
     def _lookup(self) -> FloatArray:
         """(N, 1 + len(preview_steps), 6) reference rows at k and at k + preview (clamped)."""

@@ -153,6 +153,22 @@ def test_randomized_step_for_step_equal_to_single_envs(env_id: str, steps: int, 
     assert counts["reset"] + counts["pending"] == counts["ended"], counts
 
 
+@pytest.mark.parametrize("env_id", ["gym_cnc/LemniscateObstacle-v0", "gym_cnc/RandomTracking-v0"])
+def test_vector_env_equals_single_envs_in_velocity_mode(env_id: str) -> None:
+    counts = run_side_by_side(
+        env_id,
+        len(SCALES),
+        240,
+        seed=5,
+        action_scale=SCALES,
+        action_mode={"name": "velocity", "max_speed": 1.0, "max_turn_rate": 3.0},
+        randomize={"disturbance_phase": True, "start_offset": (0.05, 0.05, 0.3)},
+    )
+    assert counts["truncated"] >= 4, counts
+    assert counts["terminated"] >= 1, counts
+    assert counts["reset"] + counts["pending"] == counts["ended"], counts
+
+
 def test_randomized_rows_draw_what_single_envs_draw() -> None:
     n, seed = 4, 20
     envs = TrackingVectorEnv(num_envs=n, randomize=RANDOMIZE, max_episode_steps=3)
