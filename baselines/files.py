@@ -1,13 +1,15 @@
 """Writing result files safely: to a temporary name first, then renamed over the target.
 
 A reader (or a crash, or a full disk) never sees a half-written file: either the old file or the
-new one is there. :func:`check_writable` is for long jobs: it fails before the work, not after.
+new one is there; :func:`atomic_dir` does the same for a folder of files that belong together.
+:func:`check_writable` is for long jobs: it fails before the work, not after.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -33,6 +35,38 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         os.replace(temporary, target)
     finally:
         temporary.unlink(missing_ok=True)
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """A temporary folder beside ``path``; put in place of ``path`` if the block succeeds.
+
+    The files written into it appear together: a reader sees the old folder ``path`` (replaced
+    whole, never merged) or the new one, never part of it; for an instant between two renames,
+    neither. The temporary folder is removed if the block raises; ``path`` is then left as it
+    was.
+    """
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    temporary = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    try:
+        yield temporary
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o777 & ~umask)  # mkdtemp makes it private (0700)
+        if target.exists():
+            # rename(2) moves a folder only onto an empty one: set the old one aside first.
+            aside = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+            )
+            os.replace(target, aside)
+            os.replace(temporary, target)
+            shutil.rmtree(aside)
+        else:
+            os.replace(temporary, target)
+    finally:
+        if temporary.exists():
+            shutil.rmtree(temporary)
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
