@@ -2,16 +2,19 @@
 
 Usage::
 
-    python benchmarks/bench_train.py [--quick] [--algos ppo sac td3] [--json FILE]
+    python benchmarks/bench_train.py [--quick] [--algos ppo sac td3] [--n-envs N] [--json FILE]
 
-For each algorithm, trains one model on ``gym_cnc/LemniscateObstacle-v0`` and one on
-``Pendulum-v1`` with exactly the same settings (our shipped hyperparameters for that algorithm,
-the same ``n_envs`` copies, ``DummyVecEnv`` + ``Monitor`` + observation ``VecNormalize``, one
-torch thread, no evaluation or checkpoints), alternating the two ``repeats`` times, and prints the
-best frames per second of each and the cost of our env relative to Pendulum:
-``fps(Pendulum) / fps(ours) - 1`` (target: under 20 %). Only the network's input width differs
-(21 observations against 3). Off-policy runs are timed after ``learning_starts`` so that they
-measure gradient steps, as training does.
+For each algorithm, trains on ``gym_cnc/LemniscateObstacle-v0`` twice, once over ``n_envs``
+single envs in SB3's ``DummyVecEnv`` (as ``train.py`` does) and once over the numpy vector env
+in :class:`baselines.rl.vec_env.NumpyVecEnv` (``vec_env.make_vec_env``), and on ``Pendulum-v1``
+in a ``DummyVecEnv``, all with exactly the same settings (our shipped hyperparameters for that
+algorithm, the same ``n_envs`` copies, ``Monitor``/``VecMonitor`` + observation
+``VecNormalize``, one torch thread, no evaluation or checkpoints). The three alternate
+``repeats`` times; it prints the best frames per second of each and their ratios to Pendulum's,
+``fps(ours) / fps(Pendulum)`` (target for the numpy vector env: at least 0.95). Only the
+network's input width differs (21 observations against 3). Frames are the environment steps
+``learn`` took (PPO collects whole rollouts of ``n_steps`` x ``n_envs``); off-policy runs are
+timed after ``learning_starts`` so that they measure gradient steps, as training does.
 """
 
 from __future__ import annotations
@@ -22,14 +25,21 @@ import json
 import os
 import platform
 import time
+from collections.abc import Callable
 from typing import Any
 
 import gym_cnc  # noqa: F401
+from baselines.rl import training, vec_env
 from baselines.rl.hyperparams import ALGOS, algorithm_class, load_hyperparams, split
-from baselines.rl.training import make_vec_env
 
 OUR_ID = "gym_cnc/LemniscateObstacle-v0"
 REFERENCE_ID = "Pendulum-v1"
+# (label, env id, VecEnv builder): what is timed, in this order, each repeat.
+RUNS: tuple[tuple[str, str, Callable[..., Any]], ...] = (
+    ("ours", OUR_ID, training.make_vec_env),
+    ("ours_numpy", OUR_ID, vec_env.make_vec_env),
+    ("pendulum", REFERENCE_ID, training.make_vec_env),
+)
 
 
 @dataclasses.dataclass
@@ -42,6 +52,8 @@ class Args:
     """also write the results to this JSON file"""
     repeats: int = 2
     """timed runs per env (the best is kept)"""
+    n_envs: int | None = None
+    """environment copies for every run; the hyperparameter file's if None"""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -51,22 +63,32 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
     parser.add_argument("--json", metavar="FILE", default=None, help="write results as JSON")
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--n-envs", type=int, default=None, help="copies (default: the file's)")
     ns = parser.parse_args(argv)
-    return Args(quick=ns.quick, algos=tuple(ns.algos), json=ns.json, repeats=ns.repeats)
+    return Args(
+        quick=ns.quick, algos=tuple(ns.algos), json=ns.json, repeats=ns.repeats, n_envs=ns.n_envs
+    )
 
 
-def frames_per_second(algo: str, env_id: str, steps: int, settings: dict[str, Any]) -> float:
-    """Environment steps per second of ``learn`` for ``steps`` steps after warm-up."""
+def frames_per_second(
+    algo: str,
+    env_id: str,
+    steps: int,
+    settings: dict[str, Any],
+    make_vec_env: Callable[..., Any] = training.make_vec_env,
+) -> float:
+    """Environment steps per second of ``learn`` for at least ``steps`` steps after warm-up."""
     run, algo_kwargs = split(settings)
     venv = make_vec_env(env_id, run.get("n_envs", 1), seed=0, normalize=run.get("normalize", True))
     model = algorithm_class(algo)("MlpPolicy", venv, seed=0, device="cpu", **algo_kwargs)
     warmup = int(algo_kwargs.get("learning_starts", 0)) + 1
     model.learn(warmup)
+    before = model.num_timesteps
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     elapsed = time.perf_counter() - start
     venv.close()
-    return steps / elapsed
+    return (model.num_timesteps - before) / elapsed
 
 
 def main(args: Args) -> dict[str, Any]:
@@ -78,24 +100,38 @@ def main(args: Args) -> dict[str, Any]:
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
         "algos": {},
     }
-    print(f"{'algo':<6}{'ours fps':>12}{'Pendulum fps':>15}{'extra cost':>13}")
+    header = ("ours fps", "numpy fps", "Pendulum fps", "ours/Pend.", "numpy/Pend.")
+    print(f"{'algo':<6}" + "".join(f"{h:>14}" for h in header))
     for algo in args.algos:
         settings = load_hyperparams(algo, OUR_ID)
+        if args.n_envs is not None:
+            settings["n_envs"] = args.n_envs
         steps = 4096 if algo == "ppo" else 1000
         if args.quick:
             steps //= 8
-        best = {OUR_ID: 0.0, REFERENCE_ID: 0.0}
+        best = dict.fromkeys((label for label, _, _ in RUNS), 0.0)
         for _ in range(args.repeats):
-            for env_id in best:
-                best[env_id] = max(best[env_id], frames_per_second(algo, env_id, steps, settings))
-        cost = best[REFERENCE_ID] / best[OUR_ID] - 1.0
-        results["algos"][algo] = {
-            "ours_fps": best[OUR_ID],
-            "pendulum_fps": best[REFERENCE_ID],
-            "extra_cost": cost,
-            "steps": steps,
+            for label, env_id, make in RUNS:
+                fps = frames_per_second(algo, env_id, steps, settings, make)
+                best[label] = max(best[label], fps)
+        ratios = {
+            "ours_ratio": best["ours"] / best["pendulum"],
+            "ours_numpy_ratio": best["ours_numpy"] / best["pendulum"],
         }
-        print(f"{algo:<6}{best[OUR_ID]:>12.0f}{best[REFERENCE_ID]:>15.0f}{cost:>12.1%}")
+        results["algos"][algo] = {
+            "ours_fps": best["ours"],
+            "ours_numpy_fps": best["ours_numpy"],
+            "pendulum_fps": best["pendulum"],
+            **ratios,
+            "steps": steps,
+            "n_envs": settings.get("n_envs", 1),
+        }
+        row = [best["ours"], best["ours_numpy"], best["pendulum"]]
+        print(
+            f"{algo:<6}"
+            + "".join(f"{fps:>14.0f}" for fps in row)
+            + "".join(f"{ratio:>14.2f}" for ratio in ratios.values())
+        )
     results["load_average"] = [round(x, 2) for x in os.getloadavg()]
     print(f"load average {results['load_average']}")
     if args.json:

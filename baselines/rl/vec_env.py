@@ -205,15 +205,16 @@ class NumpyVecEnv(VecEnv):
         1-D entries become Python scalars (``float``, ``bool``), as a single env reports them;
         the others (N, k) arrays' rows.
         """
-        rows: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for key, value in info.items():
-            if key.startswith("_") and key[1:] in info:
-                continue
-            values: Sequence[Any] = value.tolist() if value.ndim == 1 else list(value)
+        keys = [key for key in info if not (key.startswith("_") and key[1:] in info)]
+        columns: list[Sequence[Any]] = [
+            info[key].tolist() if info[key].ndim == 1 else list(info[key]) for key in keys
+        ]
+        rows = [dict(zip(keys, values, strict=True)) for values in zip(*columns, strict=True)]
+        for key in keys:
             present = info.get(f"_{key}")
-            for i, row in enumerate(rows):
-                if present is None or present[i]:
-                    row[key] = values[i]
+            if present is not None and not present.all():
+                for i in np.flatnonzero(~present):
+                    del rows[i][key]
         return rows
 
 
