@@ -5,8 +5,13 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import os
+import re
+import shlex
+import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -107,7 +112,7 @@ def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
         str(run_dir),
         "--no-progress",
     ]
-    subprocess.run(cmd, check=True, cwd=tmp_path, capture_output=True)
+    done = subprocess.run(cmd, check=True, cwd=tmp_path, capture_output=True, text=True)
     for name in ("model.zip", "obs_norm.npz", "metadata.json", "evaluations.csv"):
         assert (run_dir / name).is_file(), name
     assert (run_dir / "learning_curve.png").stat().st_size > 1000
@@ -117,13 +122,24 @@ def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
     assert {"torch", "stable_baselines3", "gymnasium", "gym_cnc"} <= set(meta["versions"])
     assert set(meta["final_metrics"]) >= {"mse_x", "mse_y", "mse_theta", "collided"}
     assert meta["wall_time_s"] >= 0.0
+    assert json.loads((run_dir / "run.json").read_text())["status"] == "finished"
     lines = (run_dir / "evaluations.csv").read_text().splitlines()
     assert lines[0].startswith("timesteps,") and [int(r.split(",")[0]) for r in lines[1:]] == [
         128,
         256,
     ]
-    checkpoint = run_dir / "checkpoints" / "model_128_steps.zip"
-    assert checkpoint.is_file() and (run_dir / "checkpoints" / "replay_buffer.pkl").is_file()
+    # --no-progress: a line per evaluation, then the summary.
+    printed = done.stdout
+    assert "step 128/256: MSE x" in printed and "step 256/256: MSE x" in printed
+    assert f"run directory: {run_dir}" in printed and "steps: 256" in printed
+    assert "wall time:" in printed and "final evaluation" in printed
+    # A checkpoint at step 128 (the schedule) and one as training ended, each complete.
+    for step in (128, 256):
+        folder = run_dir / "checkpoints" / f"step_{step}"
+        names = {p.name for p in folder.iterdir()}
+        assert {"model.zip", "obs_norm.npz", "replay_buffer.pkl", "state.pkl"} <= names, names
+        assert json.loads((folder / "checkpoint.json").read_text())["step"] == step
+    assert not [p for p in run_dir.rglob(".*") if p.name != ".gitignore"]  # no temporary left
     # A second run into the same directory is refused unless resuming or overwriting.
     refused = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
     assert refused.returncode != 0 and "--overwrite" in refused.stderr
@@ -132,13 +148,13 @@ def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
             algo="sac",
             env="gym_cnc/Square-v0",
             hyperparams=_tiny(tmp_path, "sac"),
-            run_dir=str(run_dir),
-            resume=str(checkpoint),
+            resume=str(run_dir / "checkpoints" / "step_256"),
             timesteps=384,
             progress=False,
         )
     )
     assert resumed["timesteps"] == 384
+    assert resumed["resumed_from"] == str(run_dir / "checkpoints" / "step_256")
 
 
 def test_parse_args() -> None:
@@ -243,14 +259,14 @@ def test_learning_curves_figure(tmp_path: Path) -> None:
     from baselines.rl.curves import plot_learning_curves
 
     header = "timesteps,wall_s,ep_return,mse_x,mse_y,mse_theta,collided,min_clearance\n"
-    for algo in ("ppo", "sac"):
-        folder = tmp_path / algo / "Square-v0"
+    for algo, seed in (("ppo", 0), ("sac", 0), ("sac", 3)):
+        folder = tmp_path / algo / "Square-v0" / f"seed{seed}"
         folder.mkdir(parents=True)
         rows = "".join(f"{k * 100},1.0,2.0,0.1,0.2,0.3,{k % 2},inf\n" for k in range(1, 4))
         (folder / "evaluations.csv").write_text(header + rows)
     out = tmp_path / "curves.png"
     files = plot_learning_curves(out, tmp_path)
-    assert len(files) == 2 and out.stat().st_size > 5000
+    assert len(files) == 3 and out.stat().st_size > 5000
     with pytest.raises(ValueError, match=r"no evaluations\.csv"):
         plot_learning_curves(out, tmp_path / "empty")
 
@@ -317,20 +333,25 @@ def test_warm_start_carries_the_weights_over(tmp_path: Path) -> None:
 
 
 def test_models_table_reads_the_metadata(tmp_path: Path) -> None:
-    from baselines.rl.curves import models_table
+    from baselines.rl.curves import DEFAULT_RULE, models_table, write_readme_table
 
-    main(_args(tmp_path, "ppo", "run"))
-    folder = tmp_path / "models" / "ppo" / "Square-v0"
-    folder.mkdir(parents=True)
-    (folder / "metadata.json").write_text((tmp_path / "run" / "metadata.json").read_text())
+    meta = main(_args(tmp_path, "ppo", "run"))
+    for seed, mse in ((0, 1.0), (2, 0.001)):  # seed 2 has the better dev evaluation
+        folder = tmp_path / "models" / "ppo" / "Square-v0" / f"seed{seed}"
+        folder.mkdir(parents=True)
+        final = {**meta["final_metrics"], "mse_x": mse}
+        args = {**meta["args"], "seed": seed}
+        text = json.dumps({**meta, "args": args, "seed": seed, "final_metrics": final})
+        (folder / "metadata.json").write_text(text)
     lines = models_table(tmp_path / "models")
-    assert len(lines) == 3 and lines[2].startswith("| ppo | `gym_cnc/Square-v0` | 0 | 256 |")
+    assert len(lines) == 6 and lines[-2:] == ["", DEFAULT_RULE]
+    assert lines[2].startswith("| ppo | `gym_cnc/Square-v0` | 0 | 256 |")
+    assert lines[3].startswith("| ppo | `gym_cnc/Square-v0` | 2 (default) | 256 |")
     assert "| — (last) |" in lines[2] and "| 1 dev scenario(s) |" in lines[2]
     assert "`python train.py --algo ppo --env gym_cnc/Square-v0 --seed 0`" in lines[2]
+    assert "`python train.py --algo ppo --env gym_cnc/Square-v0 --seed 2`" in lines[3]
     readme = tmp_path / "README.md"
     readme.write_text("# x\n<!-- models:begin -->\nold\n<!-- models:end -->\nrest\n")
-    from baselines.rl.curves import write_readme_table
-
     write_readme_table(readme, lines)
     assert readme.read_text() == "\n".join(
         ["# x", "<!-- models:begin -->", *lines, "<!-- models:end -->", "rest", ""]
@@ -436,3 +457,310 @@ def test_shipped_readme_models_block_is_the_generated_table() -> None:
 
     text, begin, end = files.marked_block(ROOT / "README.md", MODELS_BEGIN, MODELS_END)
     assert text[begin + 1 : end] == models_table()
+
+
+RESUME = """
+default:
+  timesteps: 256
+  eval_freq: 64
+  checkpoint_freq: 128
+  {extra}
+  policy_kwargs: {{net_arch: [8, 8]}}
+"""
+
+
+def _resume_args(tmp_path: Path, algo: str, name: str, **kw: object) -> Args:
+    """Tiny settings with an evaluation every 64 steps and a checkpoint every 128."""
+    path = tmp_path / f"resume-{algo}.yaml"
+    path.write_text(RESUME.format(extra=TINY_EXTRA[algo]))
+    return _args(tmp_path, algo, name, path, **kw)
+
+
+def _assert_same_run(first: Path, second: Path, algo: str) -> None:
+    for p, q in zip(_params(first, algo), _params(second, algo), strict=True):
+        np.testing.assert_array_equal(p, q)
+    assert _eval_rows(first) == _eval_rows(second)
+    meta = [json.loads((d / "metadata.json").read_text()) for d in (first, second)]
+    assert _scores(meta[0]) == _scores(meta[1])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_crashed_run_is_refused_then_resumes_exactly(
+    tmp_path: Path, algo: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from baselines.rl import training
+
+    main(_resume_args(tmp_path, algo, "a"))
+    # Run b dies at its evaluation of step 256: its last checkpoint is step 128's, and it has
+    # written the evaluation of step 192 after it.
+    real = training.evaluate_model
+
+    def crash(model: Any, venv: Any, episodes: Any) -> dict[str, float]:
+        if model.num_timesteps >= 256:
+            raise RuntimeError("simulated crash")
+        return real(model, venv, episodes)
+
+    monkeypatch.setattr(training, "evaluate_model", crash)
+    args = _resume_args(tmp_path, algo, "b")
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        main(args)
+    monkeypatch.setattr(training, "evaluate_model", real)
+    run_dir = tmp_path / "b"
+    assert [int(r[0]) for r in _eval_rows(run_dir)[1:]] == [64, 128, 192]
+    assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == ["step_128"]
+    # A second run into it is refused, with the command that resumes it.
+    with pytest.raises(ValueError, match="holds an unfinished run") as refused:
+        main(args)
+    command = next(line for line in str(refused.value).splitlines() if "train.py" in line)
+    words = shlex.split(command)
+    assert words[:2] == ["python", "train.py"]
+    assert words[-2:] == ["--resume", str(run_dir / "checkpoints" / "step_128")]
+    resumed = main(parse_args(words[2:]))
+    assert resumed["timesteps"] == 256
+    _assert_same_run(tmp_path / "a", run_dir, algo)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["ppo", "td3"])
+def test_a_shorter_run_extended_by_resume_ends_as_the_full_run(tmp_path: Path, algo: str) -> None:
+    main(_resume_args(tmp_path, algo, "a"))
+    short = _resume_args(tmp_path, algo, "b", timesteps=192)
+    main(short)
+    # Its last checkpoint is where training ended (for PPO after the update on the rollout).
+    checkpoint = tmp_path / "b" / "checkpoints" / "step_192"
+    assert (checkpoint / "checkpoint.json").is_file()
+    main(dataclasses.replace(short, timesteps=256, resume=str(checkpoint / "model.zip")))
+    _assert_same_run(tmp_path / "a", tmp_path / "b", algo)
+
+
+@pytest.mark.slow
+def test_resume_refuses_a_checkpoint_of_another_run(tmp_path: Path) -> None:
+    args = _resume_args(tmp_path, "sac", "run")
+    main(args)
+    checkpoint = tmp_path / "run" / "checkpoints" / "step_128"
+    resume = dataclasses.replace(args, resume=str(checkpoint), run_dir=None)
+    with pytest.raises(
+        ValueError, match=r"checkpoint\.json: a checkpoint of seed 0, .* asks for 1"
+    ):
+        main(dataclasses.replace(resume, seed=1))
+    with pytest.raises(ValueError, match=r"checkpoint\.json: a checkpoint of algo 'sac'"):
+        main(dataclasses.replace(resume, algo="td3", hyperparams=_tiny(tmp_path, "td3")))
+    with pytest.raises(ValueError, match=r"other settings \(eval_freq\) than this one"):
+        main(dataclasses.replace(resume, hyperparams=_tiny(tmp_path, "sac")))
+    with pytest.raises(ValueError, match="a run resumes in its own directory"):
+        main(dataclasses.replace(resume, run_dir=str(tmp_path / "elsewhere")))
+    with pytest.raises(ValueError, match="checkpoint not found"):
+        main(dataclasses.replace(resume, resume=str(tmp_path / "run")))
+    with pytest.raises(ValueError, match="does not go with --resume"):
+        main(dataclasses.replace(resume, overwrite=True))
+    (checkpoint / "replay_buffer.pkl").unlink()
+    with pytest.raises(ValueError, match=r"step_128/replay_buffer\.pkl: missing"):
+        main(resume)
+    shutil.copy2(checkpoint.with_name("step_256") / "replay_buffer.pkl", checkpoint)
+    (checkpoint / "obs_norm.npz").unlink()
+    with pytest.raises(ValueError, match=r"step_128/obs_norm\.npz: no such file"):
+        main(resume)
+
+
+@pytest.mark.slow
+def test_overwrite_removes_only_a_train_py_run(tmp_path: Path) -> None:
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("not a run")
+    for overwrite in (False, True):
+        with pytest.raises(
+            ValueError, match=re.escape(f"{foreign} exists and is not a train.py run")
+        ):
+            main(_args(tmp_path, "ppo", "mine", overwrite=overwrite))
+    assert (foreign / "notes.txt").read_text() == "not a run"
+    (foreign / "run.json").write_text('{"status": "finished"}')  # someone else's run.json
+    with pytest.raises(ValueError, match=r"is not a train\.py run"):
+        main(_args(tmp_path, "ppo", "mine", overwrite=True))
+    assert (foreign / "notes.txt").is_file()
+    # A run that died before its first checkpoint cannot be resumed: only --overwrite helps.
+    args = _args(tmp_path, "ppo", "run")
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "run.json").write_text(
+        json.dumps({"written_by": "gym-cnc train.py", "status": "running", "args": {}})
+    )
+    with pytest.raises(ValueError, match=r"unfinished run with no checkpoint .* --overwrite"):
+        main(args)
+    main(dataclasses.replace(args, overwrite=True))
+    with pytest.raises(ValueError, match="already holds a finished run; pass --overwrite"):
+        main(args)
+    (run_dir / "stale.txt").write_text("from the old run")
+    main(dataclasses.replace(args, overwrite=True))
+    assert not (run_dir / "stale.txt").exists() and (run_dir / "model.zip").is_file()
+
+
+@pytest.mark.slow
+def test_loading_refuses_inconsistent_model_directories(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from baselines.rl.policy import load_policy
+
+    main(_args(tmp_path, "ppo", "run"))
+    run_dir = tmp_path / "run"
+    square = gym.make("gym_cnc/Square-v0")
+    with pytest.raises(ValueError, match=r"metadata\.json: a ppo model, not sac"):
+        SB3Policy(run_dir, algo="sac")
+    with pytest.raises(ValueError, match=r"metadata\.json: trained on 'gym_cnc/Square-v0', not"):
+        SB3Policy(run_dir, env_id="gym_cnc/Lemniscate-v0")
+    # path= is the caller's choice of model (any env); trained_on= says what it must be.
+    assert load_policy("ppo", gym.make("gym_cnc/Lemniscate-v0"), path=run_dir).algo == "ppo"
+    load_policy("ppo", square, path=run_dir, trained_on="gym_cnc/Square-v0")
+    with pytest.raises(ValueError, match="trained on 'gym_cnc/Square-v0', not 'gym_cnc/Random"):
+        load_policy("ppo", square, path=run_dir, trained_on="gym_cnc/RandomTracking-v0")
+    # A shipped folder whose metadata names another id than the one it is filed under.
+    models = tmp_path / "models"
+    monkeypatch.setattr("baselines.rl.policy.MODELS_DIR", models)
+    shutil.copytree(run_dir, models / "ppo" / "RandomTracking-v0" / "seed0")
+    with pytest.raises(ValueError, match="trained on 'gym_cnc/Square-v0', not 'gym_cnc/Random"):
+        load_policy("ppo", square, trained_on="gym_cnc/RandomTracking-v0")
+    shutil.copytree(run_dir, models / "ppo" / "Square-v0" / "seed1")
+    with pytest.raises(ValueError, match=r"seed1/metadata\.json: training seed 0, not that of"):
+        load_policy("ppo", square)
+    # The observation statistics: missing although the run normalised, or of another shape.
+    broken = tmp_path / "broken"
+    shutil.copytree(run_dir, broken)
+    (broken / "obs_norm.npz").unlink()
+    with pytest.raises(ValueError, match=r"broken/obs_norm\.npz: missing, but .*metadata\.json"):
+        SB3Policy(broken)
+    np.savez(broken / "obs_norm.npz", mean=np.zeros(5), var=np.ones(5), clip=10.0, epsilon=1e-8)
+    with pytest.raises(ValueError, match=r"obs_norm\.npz: statistics of shape \(5,\), but"):
+        SB3Policy(broken)
+    (broken / "obs_norm.npz").write_text("not an npz")
+    with pytest.raises(ValueError, match=r"broken/obs_norm\.npz: not normalisation statistics"):
+        SB3Policy(broken)
+    shutil.copy2(run_dir / "obs_norm.npz", broken / "obs_norm.npz")
+    marker = json.loads((broken / "run.json").read_text())
+    (broken / "run.json").write_text(json.dumps({**marker, "status": "running"}))
+    with pytest.raises(ValueError, match=r"broken/run\.json: this train\.py run has not finished"):
+        SB3Policy(broken)
+    (broken / "run.json").unlink()  # a folder of files, as shipped: no run.json
+    # model.zip: a text file, a zip cut in half, a zip of something else.
+    whole = (run_dir / "model.zip").read_bytes()
+    # Cut short, what is left may end in one of the zips that torch wrote inside it.
+    truncated = "not a (zip archive|complete Stable-Baselines3 model)"
+    for content, message in (
+        (b"not a model", "not a zip archive"),
+        (whole[:-100], truncated),
+        (whole[: len(whole) // 2], truncated),
+    ):
+        (broken / "model.zip").write_bytes(content)
+        with pytest.raises(ValueError, match=rf"broken/model\.zip: {message}"):
+            SB3Policy(broken)
+    with zipfile.ZipFile(broken / "model.zip", "w") as archive:
+        archive.writestr("readme.txt", "hello")
+    with pytest.raises(ValueError, match=r"broken/model\.zip: not a complete Stable-Baselines3"):
+        SB3Policy(broken)
+
+
+def _fake_seed(models: Path, seed: int, final: dict[str, float], eval_on: str | None) -> None:
+    folder = models / "sac" / "Square-v0" / f"seed{seed}"
+    folder.mkdir(parents=True)
+    (folder / "model.zip").write_bytes(b"")
+    run = {"eval_on": eval_on} if eval_on else {}
+    meta = {"seed": seed, "run": run, "final_metrics": final}
+    if eval_on == "dev":
+        meta["evaluated_on"] = ["dev-square-large"]
+    (folder / "metadata.json").write_text(json.dumps(meta))
+
+
+def _final(failed: float, mse: float) -> dict[str, float]:
+    return {"collided": 0.0, "terminated": failed, "mse_x": mse, "mse_y": 0.0, "mse_theta": 0.0}
+
+
+def test_default_train_seed_is_the_best_dev_evaluation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from baselines.rl import policy as rl
+
+    monkeypatch.setattr("baselines.rl.policy.MODELS_DIR", tmp_path)
+    env_id = "gym_cnc/Square-v0"
+    with pytest.raises(ValueError, match="no shipped sac model for 'gym_cnc/Square-v0'"):
+        rl.default_train_seed("sac", env_id)
+    _fake_seed(tmp_path, 4, _final(0.0, 0.001), None)  # best, but evaluated on train
+    assert rl.default_train_seed("sac", env_id) == 4  # eligible while no seed was on dev
+    _fake_seed(tmp_path, 1, _final(0.5, 0.001), "dev")  # failed half its episodes
+    _fake_seed(tmp_path, 3, _final(0.0, 0.2), "dev")
+    _fake_seed(tmp_path, 2, _final(0.0, 0.2), "dev")  # ties with 3: the lower seed
+    _fake_seed(tmp_path, 5, _final(0.0, float("nan")), "dev")  # NaN ranks last
+    assert rl.train_seeds("sac", env_id) == (1, 2, 3, 4, 5)
+    assert rl.default_train_seed("sac", env_id) == 2
+    assert rl.rank_seeds(rl.seed_folders(tmp_path / "sac" / "Square-v0")) == [2, 3, 5, 1, 4]
+    assert rl.shipped_model_dir("sac", env_id) == tmp_path / "sac" / "Square-v0" / "seed2"
+    assert rl.shipped_model_dir("sac", env_id, 4) == tmp_path / "sac" / "Square-v0" / "seed4"
+    with pytest.raises(ValueError, match="with training seed 7; shipped seeds: 1, 2, 3, 4, 5"):
+        rl.load_policy("sac", gym.make(env_id), train_seed=7)
+
+
+@pytest.mark.parametrize(
+    ("algo", "env_id"), [(a, e) for a in ALGOS for e in gym_cnc.registration.ENV_IDS]
+)
+def test_shipped_models_live_in_seed_folders(algo: str, env_id: str) -> None:
+    from baselines.rl import policy as rl
+
+    family = rl.MODELS_DIR / algo / rl.env_name(env_id)
+    if not family.exists():
+        assert rl.train_seeds(algo, env_id) == ()
+        return
+    assert not (family / "model.zip").exists()  # no model outside a seed folder
+    seeds = rl.train_seeds(algo, env_id)
+    assert seeds and rl.default_train_seed(algo, env_id) in seeds
+    for seed in seeds:
+        meta = json.loads((family / f"seed{seed}" / "metadata.json").read_text())
+        assert meta["seed"] == seed and meta["args"]["env"] == env_id
+
+
+@pytest.mark.slow
+def test_ship_replaces_only_its_seed_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from baselines.rl.policy import load_policy
+
+    monkeypatch.setattr("baselines.rl.policy.MODELS_DIR", tmp_path / "models")
+    family = tmp_path / "models" / "ppo" / "Square-v0"
+    (family / "seed0").mkdir(parents=True)
+    (family / "seed0" / "model.zip").write_text("seed 0's")
+    args = _args(tmp_path, "ppo", "run", seed=1, ship=True)
+    main(args)
+    (family / "seed1" / "stale.txt").write_text("from an older seed-1 model")
+    meta = main(dataclasses.replace(args, overwrite=True))
+    names = sorted(p.name for p in (family / "seed1").iterdir())
+    assert names == [
+        "evaluations.csv",
+        "learning_curve.png",
+        "metadata.json",
+        "model.zip",
+        "obs_norm.npz",
+    ]
+    assert (family / "seed0" / "model.zip").read_text() == "seed 0's"
+    assert sorted(p.name for p in family.iterdir()) == ["seed0", "seed1"]  # no temporaries
+    policy = load_policy("ppo", gym.make("gym_cnc/Square-v0"), train_seed=1)
+    assert policy.metadata["final_metrics"] == meta["final_metrics"]
+
+
+def test_atomic_dir_replaces_a_folder_whole(tmp_path: Path) -> None:
+    from baselines import files
+
+    target = tmp_path / "seed0"
+    target.mkdir()
+    (target / "old.txt").write_text("old")
+    with pytest.raises(RuntimeError), files.atomic_dir(target) as folder:
+        (folder / "new.txt").write_text("half")
+        raise RuntimeError("interrupted")
+    assert [p.name for p in tmp_path.iterdir()] == ["seed0"]  # the old one, untouched
+    assert [p.name for p in target.iterdir()] == ["old.txt"]
+    with files.atomic_dir(target) as folder:
+        (folder / "new.txt").write_text("new")
+    assert [p.name for p in tmp_path.iterdir()] == ["seed0"]
+    assert [p.name for p in target.iterdir()] == ["new.txt"]
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o777 & ~umask  # as mkdir makes it, not 0700
+    with files.atomic_dir(tmp_path / "fresh") as folder:
+        (folder / "a.txt").write_text("a")
+    assert (tmp_path / "fresh" / "a.txt").read_text() == "a"

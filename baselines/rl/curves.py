@@ -1,19 +1,21 @@
 """Learning curves of the shipped RL models: ``python -m baselines.rl.curves --out FILE``.
 
-Reads ``evaluations.csv`` of every model under ``baselines/models/<algo>/<EnvName>/`` (written by
-``train.py`` during training: the deterministic policy's mean tracking MSE, eq. 41, over its
-evaluation episodes, every ``eval_freq`` steps: the dev scenarios derived from the training id,
-or, for a model trained before the dev split, the training id's reset seed 0; ``--table`` says
-which) and draws one panel per env id: position MSE (x + y) and heading MSE
-against environment steps, log-log, one colour per algorithm. Collided evaluations are marked
-with a cross (their MSE covers only the steps before the collision).
+Reads ``evaluations.csv`` of every model under ``baselines/models/<algo>/<EnvName>/seed<k>/``
+(written by ``train.py`` during training: the deterministic policy's mean tracking MSE, eq. 41,
+over its evaluation episodes, every ``eval_freq`` steps: the dev scenarios derived from the
+training id, or, for a model trained before the dev split, the training id's reset seed 0;
+``--table`` says which) and draws one panel per env id: position MSE (x + y) and heading MSE
+against environment steps, log-log, one colour per algorithm, the default seed
+(:func:`baselines.rl.policy.default_train_seed`) solid and any other seed thin and dashed.
+Collided evaluations are marked with a cross (their MSE covers only the steps before the
+collision).
 
 ``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
-models: training seed, steps (and, with ``keep: best``, the step of the model kept and the dev
-scenarios that selected it), wall time, warm-start source, the final evaluation (on the
-episodes it was evaluated on during training) and the ``train.py`` command that reproduces it.
-``--readme FILE`` writes that table into ``FILE`` between the lines ``<!-- models:begin -->`` and
-``<!-- models:end -->`` instead.
+models, one row per training seed, the default one marked: training seed, steps (and, with
+``keep: best``, the step of the model kept and the dev scenarios that selected it), wall time,
+warm-start source, the final evaluation (on the episodes it was evaluated on during training)
+and the ``train.py`` command that reproduces it. ``--readme FILE`` writes that table into
+``FILE`` between the lines ``<!-- models:begin -->`` and ``<!-- models:end -->`` instead.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from pathlib import Path
 
 from baselines import files
 from baselines.rl.hyperparams import ALGOS
-from baselines.rl.policy import MODELS_DIR
+from baselines.rl.policy import MODELS_DIR, SEED_PREFIX, rank_seeds
 
 COLOURS = {"ppo": "tab:blue", "sac": "tab:orange", "td3": "tab:green"}
 
@@ -38,6 +40,41 @@ def read_curve(path: Path) -> dict[str, list[float]]:
     return {key: [float(r[key]) for r in rows] for key in (rows[0] if rows else {})}
 
 
+def plot_learning_curve(csv_path: Path, out: Path, title: str) -> None:
+    """One run's tracking MSE per component and mean episode return against steps (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gym_cnc.rendering import save_figure
+
+    curve = read_curve(csv_path)
+    if not curve.get("timesteps"):
+        return
+    steps = curve["timesteps"]
+    fig, (ax_mse, ax_ret) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
+    for key, label in (("mse_x", "x [m²]"), ("mse_y", "y [m²]"), ("mse_theta", "θ [rad²]")):
+        ax_mse.semilogy(steps, [max(v, 1e-8) for v in curve[key]], label=label)
+    ax_mse.set(xlabel="environment steps", ylabel="tracking MSE (eq. 41)", title=title)
+    ax_mse.legend(fontsize=8)
+    ax_ret.plot(steps, curve["ep_return"])
+    ax_ret.set(xlabel="environment steps", ylabel="mean training episode return")
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _families(models_dir: Path, name: str) -> dict[tuple[str, str], dict[int, Path]]:
+    """(algo, EnvName) -> {seed: folder} for every ``seed<k>/`` folder holding ``name``."""
+    out: dict[tuple[str, str], dict[int, Path]] = {}
+    for path in sorted(models_dir.glob(f"*/*/{SEED_PREFIX}*/{name}")):
+        digits = path.parent.name[len(SEED_PREFIX) :]
+        if digits.isdigit():
+            family = (path.parent.parent.parent.name, path.parent.parent.name)
+            out.setdefault(family, {})[int(digits)] = path.parent
+    return {k: dict(sorted(v.items())) for k, v in sorted(out.items())}
+
+
 def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]:
     """Draw the figure into ``out``; returns the CSV files it read."""
     import matplotlib
@@ -47,31 +84,36 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
 
     from gym_cnc.rendering import save_figure
 
-    csvs = sorted(models_dir.glob("*/*/evaluations.csv"))
-    envs = sorted({f.parent.name for f in csvs})
+    families = _families(models_dir, "evaluations.csv")
+    envs = sorted({env for _, env in families})
     if not envs:
         raise ValueError(f"no evaluations.csv under {models_dir}")
     fig, axes = plt.subplots(
         2, len(envs), figsize=(3.2 * len(envs), 5.2), squeeze=False, layout="constrained"
     )
+    csvs = []
     for col, env in enumerate(envs):
         top, bottom = axes[0, col], axes[1, col]
         for algo in ALGOS:
-            path = models_dir / algo / env / "evaluations.csv"
-            if not path.is_file():
-                continue
-            curve = read_curve(path)
-            steps = curve["timesteps"]
-            position = [x + y for x, y in zip(curve["mse_x"], curve["mse_y"], strict=True)]
-            for ax, values in ((top, position), (bottom, curve["mse_theta"])):
-                ax.loglog(steps, [max(v, 1e-6) for v in values], color=COLOURS[algo], label=algo)
-                hits = [i for i, c in enumerate(curve["collided"]) if c > 0]
-                ax.loglog(
-                    [steps[i] for i in hits],
-                    [max(values[i], 1e-6) for i in hits],
-                    "x",
-                    color=COLOURS[algo],
+            folders = families.get((algo, env), {})
+            default = rank_seeds(folders)[0] if folders else None
+            for seed, folder in folders.items():
+                csvs.append(folder / "evaluations.csv")
+                curve = read_curve(csvs[-1])
+                steps = curve["timesteps"]
+                position = [x + y for x, y in zip(curve["mse_x"], curve["mse_y"], strict=True)]
+                style = (
+                    {"label": algo} if seed == default else {"lw": 0.8, "ls": "--", "alpha": 0.6}
                 )
+                for ax, values in ((top, position), (bottom, curve["mse_theta"])):
+                    ax.loglog(steps, [max(v, 1e-6) for v in values], color=COLOURS[algo], **style)
+                    hits = [i for i, c in enumerate(curve["collided"]) if c > 0]
+                    ax.loglog(
+                        [steps[i] for i in hits],
+                        [max(values[i], 1e-6) for i in hits],
+                        "x",
+                        color=COLOURS[algo],
+                    )
         top.set_title(env, fontsize=9)
         top.set_ylabel("MSE x + y [m²]")
         bottom.set_ylabel("MSE θ [rad²]")
@@ -101,46 +143,62 @@ def _evaluated_on(meta: dict[str, object]) -> str:
 
 
 def models_table(models_dir: Path = MODELS_DIR) -> list[str]:
-    """Markdown lines: one row per shipped model, from its ``metadata.json``.
+    """Markdown lines: one row per shipped model (per training seed), from its ``metadata.json``.
+
+    The default seed of each family (what ``make_policy(algo, env)`` loads) says so in its
+    *seed* cell; a line after the table states the rule that chose it.
 
     Raises:
         ValueError: no ``metadata.json`` under ``models_dir``.
     """
-    found = sorted(models_dir.glob("*/*/metadata.json")) + sorted(
-        models_dir.glob("*/*/seed*/metadata.json")
-    )
-    if not found:
+    families = _families(models_dir, "metadata.json")
+    if not families:
         raise ValueError(f"no metadata.json under {models_dir}")
     lines = [
         "| algo | trained on | seed | steps | selected on | wall [min] | warm start "
         "| evaluated on | MSE x, y [m²], θ [rad²] | failed | command |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for path in found:
-        meta = json.loads(path.read_text())
-        args, final = meta["args"], meta["final_metrics"]
-        mse = ", ".join(_g(final[k]) for k in ("mse_x", "mse_y", "mse_theta"))
-        command = (
-            f"`python train.py --algo {args['algo']} --env {args['env']} --seed {args['seed']}`"
-        )
-        selected = meta.get("selected_timesteps", meta["timesteps"])
-        steps = f"{meta['timesteps']}" + (
-            f" (kept {selected})" if selected != meta["timesteps"] else ""
-        )
-        chooser = meta.get("selected_on")
-        if chooser:
-            chosen = ", ".join(chooser)
-        elif meta["run"].get("keep") == "best":  # selected before the dev split existed
-            chosen = "its own evaluations (train)"
-        else:
-            chosen = "— (last)"
-        failed = max(final["collided"], final["terminated"])
-        lines.append(
-            f"| {args['algo']} | `{args['env']}` | {meta['seed']} | {steps} | {chosen} "
-            f"| {meta['wall_time_s'] / 60:.1f} | {meta['hyperparams'].get('init_from', '–')} "
-            f"| {_evaluated_on(meta)} | {mse} | {failed:.0%} | {command} |"
-        )
+    for folders in families.values():
+        default = rank_seeds(folders)[0]
+        for seed, folder in folders.items():
+            lines.append(_model_row(folder / "metadata.json", seed == default))
+    lines += ["", DEFAULT_RULE]
     return lines
+
+
+DEFAULT_RULE = (
+    "*(default)*: the seed `make_policy(algo, env)` loads: of the seeds whose final evaluation"
+    " was on the dev scenarios, the one with the fewest failed episodes, then the lowest MSE sum"
+    " (x + y + θ), ties to the lowest seed (a seed evaluated otherwise only where none was on"
+    " dev); `make_policy(..., train_seed=k)` loads seed k."
+)
+
+
+def _model_row(path: Path, default: bool) -> str:
+    """The table row of the model whose ``metadata.json`` is ``path``."""
+    meta = json.loads(path.read_text())
+    args, final = meta["args"], meta["final_metrics"]
+    seed = f"{meta['seed']} (default)" if default else f"{meta['seed']}"
+    mse = ", ".join(_g(final[k]) for k in ("mse_x", "mse_y", "mse_theta"))
+    command = f"`python train.py --algo {args['algo']} --env {args['env']} --seed {args['seed']}`"
+    selected = meta.get("selected_timesteps", meta["timesteps"])
+    steps = f"{meta['timesteps']}" + (
+        f" (kept {selected})" if selected != meta["timesteps"] else ""
+    )
+    chooser = meta.get("selected_on")
+    if chooser:
+        chosen = ", ".join(chooser)
+    elif meta["run"].get("keep") == "best":  # selected before the dev split existed
+        chosen = "its own evaluations (train)"
+    else:
+        chosen = "— (last)"
+    failed = max(final["collided"], final["terminated"])
+    return (
+        f"| {args['algo']} | `{args['env']}` | {seed} | {steps} | {chosen} "
+        f"| {meta['wall_time_s'] / 60:.1f} | {meta['hyperparams'].get('init_from', '–')} "
+        f"| {_evaluated_on(meta)} | {mse} | {failed:.0%} | {command} |"
+    )
 
 
 def write_readme_table(readme: Path, lines: list[str]) -> None:

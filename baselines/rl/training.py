@@ -5,17 +5,57 @@
 1. read the hyperparameters (``baselines/hyperparams/<algo>.yaml``, or ``--hyperparams FILE``);
 2. build ``n_envs`` copies of the env (SB3 ``DummyVecEnv``, each in a ``Monitor``), seeded
    ``seed, seed + 1, ...``, wrapped in ``VecNormalize`` for the observations when ``normalize``;
-3. train with a progress bar, logging SB3's statistics and, every ``eval_freq`` steps, the
-   tracking MSE (eq. 41) of the deterministic policy on the evaluation episodes
-   (:func:`evaluation_episodes`: by default the comparison's dev scenarios, never a test one)
-   to TensorBoard (``<run>/tb``) and to ``<run>/evaluations.csv``; checkpoints every
-   ``checkpoint_freq`` steps into ``<run>/checkpoints`` (the model, its normalisation
-   statistics and, for SAC/TD3, the latest replay buffer, so that ``--resume`` continues
-   where it stopped);
+3. train with a progress bar (with ``--no-progress``, a printed line per evaluation instead),
+   logging SB3's statistics and, every ``eval_freq`` steps, the tracking MSE (eq. 41) of the
+   deterministic policy on the evaluation episodes (:func:`evaluation_episodes`: by default the
+   comparison's dev scenarios, never a test one) to TensorBoard (``<run>/tb``) and to
+   ``<run>/evaluations.csv``; the best evaluation's model so far goes to ``<run>/best/``;
 4. write the run directory: ``model.zip``, ``obs_norm.npz``, ``metadata.json`` (arguments,
    hyperparameters, seed, package versions, git commit, wall time, final metrics),
    ``evaluations.csv`` and ``learning_curve.png``; with ``--ship``, copy them into
-   ``baselines/models/<algo>/<EnvName>/`` where ``baselines.make_policy`` finds them.
+   ``baselines/models/<algo>/<EnvName>/seed<seed>/`` (that seed's folder replaced whole), where
+   ``baselines.make_policy`` finds them; and print a summary.
+
+**The run directory is train.py's own.** ``<run>/run.json`` is written first (the arguments and
+settings, ``"status": "running"``) and marked ``"finished"`` last, after every other file.
+A directory holding anything else is never written into, and ``--overwrite`` removes only a
+train.py run directory (one with that ``run.json``, or the ``metadata.json`` of a train.py from
+before it). An unfinished run (started, never finished: a crash, a kill) is refused, the
+message giving the ``--resume`` command that continues it, unless ``--overwrite``; so is a
+finished one, unless ``--overwrite``. :class:`baselines.rl.policy.SB3Policy` refuses to load an
+unfinished run.
+
+**Checkpoints and exact resumption.** Every ``checkpoint_freq`` steps, at the first boundary
+between two rollouts (where the algorithm has learnt from every step it collected: for PPO
+after the update on the rollout, for SAC/TD3 after the gradient steps of the step), and when
+training ends, the whole training state goes into ``<run>/checkpoints/step_<N>/``:
+``model.zip`` (weights, optimiser states, step and update counters, SAC's entropy coefficient),
+``obs_norm.npz`` (so that :class:`~baselines.rl.policy.SB3Policy` can load the folder too),
+``replay_buffer.pkl`` (SAC/TD3), ``best/`` (the best evaluation's model so far),
+``state.pkl`` (the pickled environments, ``VecNormalize`` and the ``DummyVecEnv`` of
+``Monitor``-ed envs mid-episode; SB3's ``_last_obs``, ``_last_episode_starts``,
+``_last_original_obs`` and episode-info buffers; the torch, numpy, Python and action-space
+random states; the evaluation and checkpoint schedule, the best score and step, the rows of
+``evaluations.csv`` so far and the wall time) and ``checkpoint.json`` (algorithm, env id,
+seed, settings, step). The folder is written under a temporary name beside it and renamed, so a
+checkpoint is complete or absent. ``--resume <run>/checkpoints/step_<N>`` restores all of it
+(``evaluations.csv`` and ``best/`` as they were at step N: rows a crashed run wrote after the
+checkpoint are dropped) and trains on to ``--timesteps``: the final model is the one an
+uninterrupted run of the same seed and settings would have ended with, parameter for
+parameter (``tests/test_train.py``), and so are ``evaluations.csv`` (but for its wall-time
+column) and the metadata's metrics. That holds for our settings: constant learning rates and
+clip ranges (a schedule over the training progress would depend on ``--timesteps``) and no gSDE.
+A resumed run must have the checkpoint's algorithm, env id, seed and settings (the
+hyperparameter file's content and ``--n-envs``; only ``--timesteps`` may differ), and goes on
+in the checkpoint's own run directory (whose TensorBoard log then holds the steps after the
+checkpoint twice). Every checkpoint is kept, with its replay buffer (~0.2 kB per slot of
+``buffer_size``: 40 MB at 200 000).
+
+**Files appear whole.** Checkpoints, ``best/`` and shipped seed folders are written as folders
+and renamed (:func:`baselines.files.atomic_dir`); ``model.zip``, ``obs_norm.npz``,
+``metadata.json``, ``evaluations.csv`` and ``run.json`` each to a temporary name and renamed
+(:func:`baselines.files.atomic_path`); the run directory's final files belong together once
+``run.json`` says ``"finished"``.
 
 Training is deterministic for a given seed on one machine: torch runs on one CPU thread
 (``torch.set_num_threads(1)``, which ``docs/paper-notes.md`` §8 records as never slower here) and
@@ -27,12 +67,17 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import io
 import json
+import pickle
 import platform
+import random
+import shlex
 import shutil
 import subprocess
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -40,12 +85,20 @@ import gymnasium as gym
 import numpy as np
 
 import gym_cnc
+from baselines import files
+from baselines.rl.curves import plot_learning_curve
 from baselines.rl.hyperparams import ALGOS, algorithm_class, load_hyperparams, split
 from baselines.rl.policy import (
     METADATA_FILE,
     MODEL_FILE,
     NORM_FILE,
+    RUN_FILE,
+    check_metadata,
     env_name,
+    load_model,
+    load_normalization,
+    read_json,
+    read_metadata,
     save_normalization,
     shipped_model_dir,
 )
@@ -71,7 +124,22 @@ _RUN_DEFAULTS: dict[str, Any] = {
     "eval_on": "dev",
 }
 EVAL_ON: tuple[str, ...] = ("dev", "train")
-BEST_MODEL_FILE = "best_model.zip"
+EVALUATIONS_FILE = "evaluations.csv"
+CURVE_FILE = "learning_curve.png"
+BEST_DIR = "best"
+CHECKPOINTS_DIR = "checkpoints"
+CHECKPOINT_PREFIX = "step_"
+CHECKPOINT_FILE = "checkpoint.json"
+STATE_FILE = "state.pkl"
+REPLAY_FILE = "replay_buffer.pkl"
+SHIPPED_FILES: tuple[str, ...] = (
+    MODEL_FILE,
+    NORM_FILE,
+    METADATA_FILE,
+    EVALUATIONS_FILE,
+    CURVE_FILE,
+)
+WRITTEN_BY = "gym-cnc train.py"
 
 
 @dataclasses.dataclass
@@ -91,15 +159,17 @@ class Args:
     hyperparams: str | None = None
     """A YAML file of the same layout as baselines/hyperparams/<algo>.yaml."""
     run_dir: str | None = None
-    """Output directory; runs/<algo>-<EnvName>-s<seed> if None."""
+    """Output directory; runs/<algo>-<EnvName>-s<seed> if None (with --resume: the
+    checkpoint's)."""
     resume: str | None = None
-    """A checkpoint (.zip under <run>/checkpoints) to continue from, up to --timesteps."""
+    """A checkpoint folder (<run>/checkpoints/step_<N>, or its model.zip) to continue from, up to
+    --timesteps."""
     ship: bool = False
-    """Also copy the result into baselines/models/<algo>/<EnvName>/."""
+    """Also copy the result into baselines/models/<algo>/<EnvName>/seed<seed>/."""
     overwrite: bool = False
-    """Allow writing into a run directory that already holds a model."""
+    """Remove the train.py run (finished or not) in the run directory and start afresh."""
     progress: bool = True
-    """Show a progress bar."""
+    """Show a progress bar; without it, print a line at each evaluation."""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
@@ -114,9 +184,9 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument("--n-envs", type=int, default=None, help="environment copies")
     parser.add_argument("--hyperparams", default=None, help="hyperparameter YAML file")
     parser.add_argument("--run-dir", default=None, help="output directory")
-    parser.add_argument("--resume", default=None, help="checkpoint .zip to resume from")
+    parser.add_argument("--resume", default=None, help="checkpoint folder to resume from")
     parser.add_argument("--ship", action="store_true", help="copy into baselines/models/")
-    parser.add_argument("--overwrite", action="store_true", help="reuse a run directory")
+    parser.add_argument("--overwrite", action="store_true", help="replace a train.py run")
     parser.add_argument("--no-progress", dest="progress", action="store_false")
     return Args(**vars(parser.parse_args(argv)))
 
@@ -131,6 +201,8 @@ def _check_args(args: Args) -> None:
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"{name} must be >= 1, got {value}")
+    if args.resume is not None and args.overwrite:
+        raise ValueError("--overwrite starts a run afresh; it does not go with --resume")
 
 
 def make_vec_env(
@@ -218,19 +290,27 @@ def evaluate_model(model: Any, venv: Any, episodes: list[EvalEpisode]) -> dict[s
 
 
 def _save_norm(venv: Any, path: Path) -> None:
+    """Write ``venv``'s observation statistics (if it normalises) to ``path``, atomically."""
     if hasattr(venv, "obs_rms"):
         rms = venv.obs_rms
-        save_normalization(path, rms.mean, rms.var, venv.clip_obs, venv.epsilon)
+        with files.atomic_path(path) as temporary, open(temporary, "wb") as f:
+            save_normalization(f, rms.mean, rms.var, venv.clip_obs, venv.epsilon)
 
 
-def _load_norm(venv: Any, path: Path, count: float | None = None) -> None:
-    """Restore saved observation statistics; ``count`` weighs them against new data."""
-    if hasattr(venv, "obs_rms") and path.is_file():
-        with np.load(path) as data:
-            venv.obs_rms.mean = data["mean"].copy()
-            venv.obs_rms.var = data["var"].copy()
-        if count is not None:
-            venv.obs_rms.count = float(count)
+def _load_norm(venv: Any, folder: Path, meta: dict[str, Any], count: float | None = None) -> None:
+    """Restore ``folder``'s observation statistics into ``venv``, if it normalises.
+
+    ``count`` weighs them against new data. A folder whose metadata says its run did not
+    normalise leaves the statistics as they are; otherwise its ``obs_norm.npz`` must exist and
+    match ``venv``'s observations (:func:`baselines.rl.policy.load_normalization`).
+    """
+    if not hasattr(venv, "obs_rms") or meta.get("run", {}).get("normalize") is False:
+        return
+    stats = load_normalization(folder / NORM_FILE, venv.obs_rms.mean.shape)
+    venv.obs_rms.mean = stats["mean"]
+    venv.obs_rms.var = stats["var"]
+    if count is not None:
+        venv.obs_rms.count = float(count)
 
 
 def init_source(algo: str, init_from: str) -> Path:
@@ -294,7 +374,6 @@ def zero_input_weights(policy: Any, columns: np.ndarray, obs_dim: int) -> int:
 
 
 def warm_start(
-    cls: Any,
     algo: str,
     run: dict[str, Any],
     algo_kwargs: dict[str, Any],
@@ -311,15 +390,22 @@ def warm_start(
     varied in the source env (the range readings of a path without obstacles: variance ~1e-9)
     get unit variance, so that they enter the network at their own scale rather than 10^4
     times it, and with ``zero_unseen`` zero weights in every first layer, so that the networks
-    start as the source's and learn to use them.
+    start as the source's and learn to use them. A registered id's source is its default
+    shipped seed (:func:`baselines.rl.policy.default_train_seed`).
 
     Raises:
-        ValueError: no such source, a network other than the one this run asks for, or
-            ``prefill`` for PPO.
+        ValueError: no such source, one whose files :class:`baselines.rl.policy.SB3Policy`
+            would refuse (another algorithm or training id, a missing or mismatched
+            ``obs_norm.npz``, an unreadable ``model.zip``), a network other than the one this
+            run asks for, or ``prefill`` for PPO.
     """
     source = init_source(algo, run["init_from"])
+    meta = read_metadata(source)
+    registered = run["init_from"] if run["init_from"] in gym.registry else None
+    check_metadata(meta, source / METADATA_FILE, algo, registered)
     wanted = algo_kwargs.pop("policy_kwargs", None) or {}
-    model = cls.load(
+    model = load_model(
+        algo,
         source / MODEL_FILE,
         env=venv,
         device="cpu",
@@ -336,9 +422,7 @@ def warm_start(
         )
     if run.get("prefill") and not hasattr(model, "replay_buffer"):
         raise ValueError(f"prefill is for SAC and TD3, not {algo}")
-    meta = source / METADATA_FILE
-    steps = json.loads(meta.read_text()).get("timesteps") if meta.is_file() else None
-    _load_norm(venv, source / NORM_FILE, steps)
+    _load_norm(venv, source, meta, meta.get("timesteps"))
     if hasattr(venv, "obs_rms"):
         rms = venv.obs_rms
         unseen = rms.var < 1e-6
@@ -361,38 +445,315 @@ def eval_score(scores: dict[str, float]) -> tuple[float, float]:
     return failed, scores["mse_x"] + scores["mse_y"] + scores["mse_theta"]
 
 
-def _make_callback(
-    run_dir: Path, venv: Any, episodes: list[EvalEpisode], run: dict[str, Any], start: float
-) -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
+def run_status(run_dir: Path) -> str:
+    """What ``run_dir`` holds: ``"new"`` (nothing: absent or empty), ``"finished"`` or
+    ``"unfinished"`` (a train.py run), or ``"foreign"`` (anything else)."""
+    if not run_dir.exists():
+        return "new"
+    if not run_dir.is_dir():
+        return "foreign"
+    if not any(run_dir.iterdir()):
+        return "new"
+    try:
+        marker = read_json(run_dir / RUN_FILE) if (run_dir / RUN_FILE).is_file() else None
+        legacy = read_metadata(run_dir)  # a train.py run from before run.json
+    except ValueError:
+        return "foreign"
+    if marker is not None and marker.get("written_by") == WRITTEN_BY:
+        return "finished" if marker.get("status") == "finished" else "unfinished"
+    if marker is None and {"args", "run", "versions", "final_metrics"} <= set(legacy):
+        return "finished"
+    return "foreign"
+
+
+def checkpoints(run_dir: Path) -> dict[int, Path]:
+    """The complete checkpoints of a run, by step, ascending."""
+    out = {}
+    for folder in (run_dir / CHECKPOINTS_DIR).glob(f"{CHECKPOINT_PREFIX}*"):
+        digits = folder.name[len(CHECKPOINT_PREFIX) :]
+        if digits.isdigit() and (folder / CHECKPOINT_FILE).is_file():
+            out[int(digits)] = folder
+    return dict(sorted(out.items()))
+
+
+def resume_command(run_args: dict[str, Any], run_dir: Path, checkpoint: Path) -> str:
+    """The ``train.py`` command line that resumes the run of ``run_args`` from ``checkpoint``."""
+    words = ["python", "train.py", "--algo", run_args["algo"], "--env", run_args["env"]]
+    words += ["--seed", str(run_args["seed"])]
+    for flag, key in (("--timesteps", "timesteps"), ("--n-envs", "n_envs")):
+        if run_args.get(key) is not None:
+            words += [flag, str(run_args[key])]
+    if run_args.get("hyperparams") is not None:
+        words += ["--hyperparams", str(run_args["hyperparams"])]
+    words += ["--run-dir", str(run_dir)]
+    words += ["--ship"] if run_args.get("ship") else []
+    words += [] if run_args.get("progress", True) else ["--no-progress"]
+    return shlex.join([*words, "--resume", str(checkpoint)])
+
+
+def prepare_run_dir(run_dir: Path, overwrite: bool) -> None:
+    """Make sure a fresh run may write into ``run_dir``; with ``overwrite``, remove its run.
+
+    Raises:
+        ValueError: ``run_dir`` holds something train.py did not write (even with
+            ``overwrite``), or a train.py run and no ``overwrite``: for an unfinished one the
+            message gives the command that resumes it from its last checkpoint.
+    """
+    status = run_status(run_dir)
+    if status == "new":
+        return
+    if status == "foreign":
+        raise ValueError(
+            f"{run_dir} exists and is not a train.py run directory (no {RUN_FILE} written by "
+            "train.py); nothing was written or removed: choose another --run-dir"
+        )
+    if overwrite:
+        shutil.rmtree(run_dir)
+        return
+    if status == "finished":
+        raise ValueError(
+            f"{run_dir} already holds a finished run; pass --overwrite to replace it, or choose "
+            "another --run-dir"
+        )
+    found = checkpoints(run_dir)
+    if not found:
+        raise ValueError(
+            f"{run_dir} holds an unfinished run with no checkpoint to resume from; pass "
+            "--overwrite to start it again, or choose another --run-dir"
+        )
+    step, latest = list(found.items())[-1]
+    started = read_json(run_dir / RUN_FILE).get("args", {})
+    raise ValueError(
+        f"{run_dir} holds an unfinished run (its last checkpoint is at step {step}); resume it "
+        f"with\n  {resume_command(started, run_dir, latest)}\nor pass --overwrite to start it "
+        "again"
+    )
+
+
+def checkpoint_folder(resume: str) -> Path:
+    """The checkpoint folder ``--resume`` names (the folder, or the ``model.zip`` in it).
+
+    Raises:
+        ValueError: no checkpoint written by train.py there.
+    """
+    path = Path(resume)
+    if path.name == MODEL_FILE and path.is_file():
+        path = path.parent
+    if not (path / CHECKPOINT_FILE).is_file() or path.parent.name != CHECKPOINTS_DIR:
+        raise ValueError(
+            f"checkpoint not found: {path} is no folder <run>/{CHECKPOINTS_DIR}/"
+            f"{CHECKPOINT_PREFIX}<N> holding the {CHECKPOINT_FILE} train.py writes"
+        )
+    return path
+
+
+def check_checkpoint(folder: Path, args: Args, info: dict[str, Any]) -> None:
+    """Refuse to resume from ``folder`` what it was not: another run, or missing files.
+
+    Args:
+        folder: a checkpoint folder.
+        args: this run's arguments.
+        info: this run's ``checkpoint.json`` fields (algo, env, seed, hyperparams, run).
+
+    Raises:
+        ValueError: ``checkpoint.json`` names another algorithm, env id, seed or settings
+            (besides ``timesteps``), or a file of the checkpoint is missing or unreadable; the
+            message names the file.
+    """
+    where = folder / CHECKPOINT_FILE
+    saved = read_json(where)
+    for key in ("algo", "env", "seed"):
+        if saved.get(key) != info[key]:
+            raise ValueError(
+                f"{where}: a checkpoint of {key} {saved.get(key)!r}, but this run asks for "
+                f"{info[key]!r}"
+            )
+    for group in ("hyperparams", "run"):
+        then, now = saved.get(group, {}), info[group]
+        differ = sorted(k for k in {*then, *now} - {"timesteps"} if then.get(k) != now.get(k))
+        if differ:
+            raise ValueError(
+                f"{where}: its run had other settings ({', '.join(differ)}) than this one; "
+                "resume with the same hyperparameters and --n-envs (only --timesteps may differ)"
+            )
+    needed = [MODEL_FILE, STATE_FILE]
+    needed += [REPLAY_FILE] if args.algo in ("sac", "td3") else []
+    for name in needed:
+        if not (folder / name).is_file():
+            raise ValueError(f"{folder / name}: missing from the checkpoint")
+    if info["run"]["normalize"]:
+        load_normalization(folder / NORM_FILE)
+
+
+@dataclasses.dataclass
+class Progress:
+    """What the training callback carries from one part of a run to the next (checkpointed)."""
+
+    next_eval: int
+    """The step count at which the next evaluation is due."""
+    next_checkpoint: int
+    """The step count from which the next checkpoint is due (at a rollout boundary)."""
+    rows: list[list[Any]] = dataclasses.field(default_factory=list)
+    """The rows of ``evaluations.csv`` so far."""
+    best: tuple[float, float] | None = None
+    """The best :func:`eval_score` so far."""
+    best_step: int | None = None
+    """The step of that evaluation."""
+    wall_s: float = 0.0
+    """Wall time of training so far [s]."""
+
+
+def _write_evaluations(path: Path, rows: list[list[Any]]) -> None:
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(["timesteps", "wall_s", "ep_return", *EVAL_KEYS])
+    writer.writerows(rows)
+    files.write_text(path, text.getvalue())
+
+
+def _copy_folder(source: Path, target: Path) -> None:
+    """Copy the files of ``source`` into ``target`` (created if needed)."""
+    target.mkdir(parents=True, exist_ok=True)
+    for path in source.iterdir():
+        if path.is_file():
+            shutil.copy2(path, target / path.name)
+
+
+def save_checkpoint(
+    run_dir: Path, model: Any, venv: Any, progress: Progress, info: dict[str, Any]
+) -> Path:
+    """Write the whole training state into ``<run>/checkpoints/step_<N>/`` (module docstring).
+
+    Call it only between two rollouts (``BaseCallback._on_rollout_start``) or once training has
+    ended: then the model has learnt from every step it collected.
+
+    Returns:
+        The checkpoint folder.
+    """
+    import torch
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    step = int(model.num_timesteps)
+    normalizer = venv if isinstance(venv, VecNormalize) else None
+    state = {
+        # VecNormalize pickles its statistics without the env it wraps: both go in.
+        "vec_env": venv.venv if normalizer is not None else venv,
+        "normalizer": normalizer,
+        "last_obs": model._last_obs,
+        "last_episode_starts": model._last_episode_starts,
+        "last_original_obs": getattr(model, "_last_original_obs", None),
+        "ep_info_buffer": model.ep_info_buffer,
+        "ep_success_buffer": model.ep_success_buffer,
+        "rng": {
+            "torch": torch.get_rng_state(),
+            "numpy": np.random.get_state(),  # noqa: NPY002 - SB3's buffers and noise draw here
+            "python": random.getstate(),
+            "action_space": model.action_space.np_random.bit_generator.state,
+        },
+        "progress": dataclasses.asdict(progress),
+    }
+    target = run_dir / CHECKPOINTS_DIR / f"{CHECKPOINT_PREFIX}{step}"
+    with files.atomic_dir(target) as folder:
+        model.save(folder / MODEL_FILE)
+        _save_norm(venv, folder / NORM_FILE)
+        if isinstance(model, OffPolicyAlgorithm):
+            model.save_replay_buffer(folder / REPLAY_FILE)
+        if (run_dir / BEST_DIR).is_dir():
+            _copy_folder(run_dir / BEST_DIR, folder / BEST_DIR)
+        with open(folder / STATE_FILE, "wb") as f:
+            pickle.dump(state, f)
+        text = json.dumps({**info, "step": step}, indent=2, allow_nan=True)
+        (folder / CHECKPOINT_FILE).write_text(text + "\n")
+    return target
+
+
+def load_checkpoint(folder: Path, algo: str, tb_dir: str | None) -> tuple[Any, Any, Progress]:
+    """The model, its environments and the callback's progress, as :func:`save_checkpoint` left
+    them; the random generators are restored too, last.
+
+    Raises:
+        ValueError: an unreadable ``state.pkl`` or ``model.zip``, or normalisation statistics
+            that do not match the model (the message names the file).
+    """
+    import torch
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+    try:
+        with open(folder / STATE_FILE, "rb") as f:
+            state = pickle.load(f)
+        venv = state["vec_env"]
+    except (OSError, pickle.UnpicklingError, EOFError, KeyError, AttributeError) as error:
+        raise ValueError(
+            f"{folder / STATE_FILE}: not a train.py training state ({error})"
+        ) from None
+    if state["normalizer"] is not None:
+        state["normalizer"].set_venv(venv)
+        venv = state["normalizer"]
+    # Loaded without the env, which SB3 would re-seed, then given the pickled one as it was.
+    model = load_model(algo, folder / MODEL_FILE, device="cpu", tensorboard_log=tb_dir, verbose=0)
+    model.set_env(venv, force_reset=False)
+    if state["normalizer"] is not None:
+        load_normalization(folder / NORM_FILE, model.observation_space.shape)
+    model._last_obs = state["last_obs"]
+    model._last_episode_starts = state["last_episode_starts"]
+    if state["last_original_obs"] is not None:
+        model._last_original_obs = state["last_original_obs"]
+    model.ep_info_buffer = state["ep_info_buffer"]
+    model.ep_success_buffer = state["ep_success_buffer"]
+    if isinstance(model, OffPolicyAlgorithm):
+        model.load_replay_buffer(folder / REPLAY_FILE)
+    rng = state["rng"]
+    torch.set_rng_state(rng["torch"])
+    np.random.set_state(rng["numpy"])  # noqa: NPY002
+    random.setstate(rng["python"])
+    model.action_space.np_random.bit_generator.state = rng["action_space"]
+    return model, venv, Progress(**state["progress"])
+
+
+def _eval_line(step: int, total: int, scores: dict[str, float], elapsed: float, best: bool) -> str:
+    failed = max(scores["collided"], scores["terminated"])
+    return (
+        f"[{elapsed:8.1f} s] step {step}/{total}: MSE x {scores['mse_x']:.3g}, "
+        f"y {scores['mse_y']:.3g} m², θ {scores['mse_theta']:.3g} rad², failed {failed:.0%}"
+        + (" (best so far)" if best else "")
+    )
+
+
+def _make_callback(
+    run_dir: Path,
+    venv: Any,
+    episodes: list[EvalEpisode],
+    run: dict[str, Any],
+    progress: Progress,
+    clock: Callable[[], float],
+    info: dict[str, Any],
+    talk: bool,
+) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
     class TrainingCallback(BaseCallback):
-        """Evaluation (tracking MSE to TensorBoard and CSV) and checkpoints, by step count."""
+        """Evaluations by step count; checkpoints between rollouts and at the end."""
 
         def __init__(self) -> None:
             super().__init__()
-            self.next_eval = 0
-            self.next_checkpoint = run["checkpoint_freq"]
-            self.csv_path = run_dir / "evaluations.csv"
-            self.best: tuple[float, float] | None = None
-            self.best_step: int | None = None
-
-        def _on_training_start(self) -> None:
-            self.next_eval = self.num_timesteps + run["eval_freq"]
-            self.next_checkpoint = self.num_timesteps + run["checkpoint_freq"]
-            if not self.csv_path.is_file():
-                with open(self.csv_path, "w", newline="") as f:
-                    csv.writer(f).writerow(["timesteps", "wall_s", "ep_return", *EVAL_KEYS])
+            self.last_checkpoint: int | None = None
 
         def _on_step(self) -> bool:
-            if self.num_timesteps >= self.next_eval:
-                self.next_eval += run["eval_freq"]
+            if self.num_timesteps >= progress.next_eval:
+                progress.next_eval += run["eval_freq"]
                 self.evaluate()
-            if self.num_timesteps >= self.next_checkpoint:
-                self.next_checkpoint += run["checkpoint_freq"]
-                self.checkpoint()
             return True
+
+        def _on_rollout_start(self) -> None:
+            if self.num_timesteps >= progress.next_checkpoint:
+                while progress.next_checkpoint <= self.num_timesteps:
+                    progress.next_checkpoint += run["checkpoint_freq"]
+                self.checkpoint()
+
+        def _on_training_end(self) -> None:
+            if self.last_checkpoint != self.num_timesteps:
+                self.checkpoint()
 
         def evaluate(self) -> None:
             scores = evaluate_model(self.model, venv, episodes)
@@ -400,23 +761,27 @@ def _make_callback(
             ep_return = float(np.mean([e["r"] for e in buffer])) if buffer else float("nan")
             for key in EVAL_KEYS:
                 self.logger.record(f"eval/{key}", scores[key])
-            with open(self.csv_path, "a", newline="") as f:
-                row = [self.num_timesteps, round(time.perf_counter() - start, 1), ep_return]
-                csv.writer(f).writerow(row + [scores[k] for k in EVAL_KEYS])
+            elapsed = clock()
+            row = [self.num_timesteps, round(elapsed, 1), ep_return]
+            progress.rows.append(row + [scores[k] for k in EVAL_KEYS])
+            _write_evaluations(run_dir / EVALUATIONS_FILE, progress.rows)
             score = eval_score(scores)
-            if self.best is None or score < self.best:
-                self.best, self.best_step = score, self.num_timesteps
-                self.model.save(run_dir / BEST_MODEL_FILE)
-                _save_norm(venv, run_dir / f"best_{NORM_FILE}")
+            best = progress.best is None or score < progress.best
+            if best:
+                progress.best, progress.best_step = score, self.num_timesteps
+                with files.atomic_dir(run_dir / BEST_DIR) as folder:
+                    self.model.save(folder / MODEL_FILE)
+                    _save_norm(venv, folder / NORM_FILE)
+            if talk:
+                total = run["timesteps"]
+                print(_eval_line(self.num_timesteps, total, scores, elapsed, best), flush=True)
 
         def checkpoint(self) -> None:
-            folder = run_dir / "checkpoints"
-            folder.mkdir(exist_ok=True)
-            stem = f"model_{self.num_timesteps}_steps"
-            self.model.save(folder / f"{stem}.zip")
-            _save_norm(venv, folder / f"{stem}_{NORM_FILE}")
-            if isinstance(self.model, OffPolicyAlgorithm):
-                self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+            progress.wall_s = clock()
+            folder = save_checkpoint(run_dir, self.model, venv, progress, info)
+            self.last_checkpoint = self.num_timesteps
+            if talk:
+                print(f"[{progress.wall_s:8.1f} s] checkpoint {folder}", flush=True)
 
     return TrainingCallback()
 
@@ -449,34 +814,8 @@ def _git_commit() -> str | None:
     return out.stdout.strip() or None
 
 
-def plot_learning_curve(csv_path: Path, out: Path, title: str) -> None:
-    """Tracking MSE per component and mean episode return against training steps (PNG)."""
-    import matplotlib.pyplot as plt
-
-    from gym_cnc.rendering import save_figure
-
-    with open(csv_path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        return
-    steps = np.array([float(r["timesteps"]) for r in rows])
-    fig, (ax_mse, ax_ret) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
-    for key, label in (("mse_x", "x [m²]"), ("mse_y", "y [m²]"), ("mse_theta", "θ [rad²]")):
-        ax_mse.semilogy(steps, [max(float(r[key]), 1e-8) for r in rows], label=label)
-    ax_mse.set(xlabel="environment steps", ylabel="tracking MSE (eq. 41)", title=title)
-    ax_mse.legend(fontsize=8)
-    ax_ret.plot(steps, [float(r["ep_return"]) for r in rows])
-    ax_ret.set(xlabel="environment steps", ylabel="mean training episode return")
-    save_figure(fig, out)
-    plt.close(fig)
-
-
-def main(args: Args) -> dict[str, Any]:
-    """Train, write the run directory, and return its metadata (see the module docstring)."""
-    import torch
-
-    _check_args(args)
-    torch.set_num_threads(1)
+def _settings(args: Args) -> tuple[dict[str, Any], dict[str, Any], dict[str, Any]]:
+    """The hyperparameter file's settings, the run settings and the algorithm's kwargs."""
     settings = load_hyperparams(args.algo, args.env, args.hyperparams)
     run_settings, algo_kwargs = split(settings)
     run = {**_RUN_DEFAULTS, **run_settings}
@@ -493,73 +832,161 @@ def main(args: Args) -> dict[str, Any]:
             "keep: best selects a model, which the benchmark protocol allows on the dev split "
             f"only; set eval_on: dev (got eval_on: {run['eval_on']!r})"
         )
-    run_dir = Path(args.run_dir or f"runs/{args.algo}-{env_name(args.env)}-s{args.seed}")
-    if args.resume is None and (run_dir / MODEL_FILE).exists() and not args.overwrite:
-        raise ValueError(f"{run_dir} already holds a model; pass --overwrite or --run-dir")
-    if args.resume is None and run_dir.exists() and args.overwrite:
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    return settings, run, algo_kwargs
 
-    venv = make_vec_env(args.env, run["n_envs"], args.seed, run["normalize"], run.get("env_kwargs"))
-    episodes = evaluation_episodes(args.env, run["eval_on"], run["eval_episodes"])
-    cls = algorithm_class(args.algo)
+
+def _new_model(
+    args: Args, run: dict[str, Any], algo_kwargs: dict[str, Any], venv: Any, tb_dir: str | None
+) -> Any:
+    """A fresh model, or the warm start ``init_from`` names."""
+    if args.algo == "td3" and "action_noise_std" in run:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        n_act = int(np.prod(venv.action_space.shape))
+        algo_kwargs["action_noise"] = NormalActionNoise(
+            np.zeros(n_act), np.full(n_act, float(run["action_noise_std"]))
+        )
+    if "init_from" in run:
+        return warm_start(args.algo, run, algo_kwargs, venv, tb_dir, args.seed)
+    return algorithm_class(args.algo)(
+        "MlpPolicy",
+        venv,
+        seed=args.seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=tb_dir,
+        **algo_kwargs,
+    )
+
+
+def _tensorboard_dir(run_dir: Path) -> str | None:
     try:
         import tensorboard  # noqa: F401
-
-        tb_dir: str | None = str(run_dir / "tb")
     except ImportError:
-        warnings.warn("tensorboard is not installed: no TensorBoard log", stacklevel=2)
-        tb_dir = None
-    if args.resume is not None:
-        checkpoint = Path(args.resume)
-        if not checkpoint.is_file():
-            raise ValueError(f"checkpoint not found: {checkpoint}")
-        _load_norm(venv, checkpoint.with_name(f"{checkpoint.stem}_{NORM_FILE}"))
-        model = cls.load(checkpoint, env=venv, device="cpu", tensorboard_log=tb_dir)
-        buffer = checkpoint.parent / "replay_buffer.pkl"
-        if hasattr(model, "replay_buffer") and buffer.is_file():
-            model.load_replay_buffer(buffer)
-    else:
-        if args.algo == "td3" and "action_noise_std" in run:
-            from stable_baselines3.common.noise import NormalActionNoise
+        warnings.warn("tensorboard is not installed: no TensorBoard log", stacklevel=3)
+        return None
+    return str(run_dir / "tb")
 
-            n_act = int(np.prod(venv.action_space.shape))
-            algo_kwargs["action_noise"] = NormalActionNoise(
-                np.zeros(n_act), np.full(n_act, float(run["action_noise_std"]))
+
+def ship(run_dir: Path, algo: str, env_id: str, seed: int) -> Path:
+    """Copy a finished run's files into its seed's shipped folder, replacing that folder whole.
+
+    Returns:
+        ``baselines/models/<algo>/<EnvName>/seed<seed>/``.
+    """
+    target = shipped_model_dir(algo, env_id, seed)
+    with files.atomic_dir(target) as folder:
+        for name in SHIPPED_FILES:
+            if (run_dir / name).is_file():
+                shutil.copy2(run_dir / name, folder / name)
+    return target
+
+
+def _summary(run_dir: Path, metadata: dict[str, Any], shipped: Path | None) -> str:
+    final = metadata["final_metrics"]
+    steps = f"{metadata['timesteps']}"
+    if metadata["selected_timesteps"] != metadata["timesteps"]:
+        steps += f" (kept the model of step {metadata['selected_timesteps']}, keep: best)"
+    lines = [
+        f"run directory: {run_dir}",
+        f"steps: {steps}",
+        f"wall time: {metadata['wall_time_s']:.1f} s",
+        f"final evaluation ({len(metadata['evaluated_on'])} scenario(s), "
+        f"{', '.join(metadata['evaluated_on'])}): "
+        + ", ".join(f"{k} {final[k]:.4g}" for k in EVAL_KEYS),
+    ]
+    if shipped is not None:
+        lines.append(f"shipped to: {shipped}")
+    return "\n".join(lines)
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Train, write the run directory, and return its metadata (see the module docstring).
+
+    Raises:
+        ValueError: bad arguments or settings, a run directory that may not be written into,
+            or a checkpoint that does not belong to this run.
+    """
+    import torch
+
+    _check_args(args)
+    torch.set_num_threads(1)
+    settings, run, algo_kwargs = _settings(args)
+    info = {"algo": args.algo, "env": args.env, "seed": args.seed}
+    info |= {"hyperparams": settings, "run": run}
+    checkpoint = checkpoint_folder(args.resume) if args.resume is not None else None
+    if checkpoint is None:
+        run_dir = Path(args.run_dir or f"runs/{args.algo}-{env_name(args.env)}-s{args.seed}")
+        prepare_run_dir(run_dir, args.overwrite)
+    else:
+        run_dir = checkpoint.parent.parent
+        if args.run_dir is not None and Path(args.run_dir).resolve() != run_dir.resolve():
+            raise ValueError(
+                f"checkpoint {checkpoint} belongs to the run directory {run_dir}, not "
+                f"{args.run_dir}; a run resumes in its own directory"
             )
-        if "init_from" in run:
-            model = warm_start(cls, args.algo, run, algo_kwargs, venv, tb_dir, args.seed)
-        else:
-            model = cls(
-                "MlpPolicy",
-                venv,
-                seed=args.seed,
-                device="cpu",
-                verbose=0,
-                tensorboard_log=tb_dir,
-                **algo_kwargs,
-            )
-    start = time.perf_counter()
-    callback = _make_callback(run_dir, venv, episodes, run, start)
-    done = model.num_timesteps if args.resume is not None else 0  # a warm start counts anew
+        check_checkpoint(checkpoint, args, info)
+    episodes = evaluation_episodes(args.env, run["eval_on"], run["eval_episodes"])
+    tb_dir = _tensorboard_dir(run_dir)
+    if checkpoint is not None:
+        model, venv, progress = load_checkpoint(checkpoint, args.algo, tb_dir)
+        done = int(model.num_timesteps)
+    else:
+        venv = make_vec_env(
+            args.env, run["n_envs"], args.seed, run["normalize"], run.get("env_kwargs")
+        )
+        model = _new_model(args, run, algo_kwargs, venv, tb_dir)
+        progress = Progress(next_eval=run["eval_freq"], next_checkpoint=run["checkpoint_freq"])
+        done = 0  # a warm start counts anew
+    # Everything is loaded: from here on the directory holds a run in progress.
+    run_dir.mkdir(parents=True, exist_ok=True)
+    marker: dict[str, Any] = {
+        "written_by": WRITTEN_BY,
+        "status": "running",
+        "args": dataclasses.asdict(args),
+        "hyperparams": settings,
+        "run": run,
+        "resumed_from": str(checkpoint) if checkpoint is not None else None,
+    }
+    files.write_text(run_dir / RUN_FILE, json.dumps(marker, indent=2) + "\n")
+    if checkpoint is not None and (checkpoint / BEST_DIR).is_dir():
+        with files.atomic_dir(run_dir / BEST_DIR) as folder:
+            _copy_folder(checkpoint / BEST_DIR, folder)
+    elif (run_dir / BEST_DIR).exists():
+        shutil.rmtree(run_dir / BEST_DIR)
+    _write_evaluations(run_dir / EVALUATIONS_FILE, progress.rows)  # after a crash: truncated
+    start = time.perf_counter() - progress.wall_s
+
+    def clock() -> float:
+        return time.perf_counter() - start
+
+    talk = not args.progress
+    callback = _make_callback(run_dir, venv, episodes, run, progress, clock, info, talk)
     remaining = run["timesteps"] - done
+    if talk:
+        print(
+            f"training {args.algo} on {args.env} (seed {args.seed}) from step {done} to "
+            f"{run['timesteps']}, evaluating every {run['eval_freq']} steps, into {run_dir}",
+            flush=True,
+        )
     if remaining > 0:
         model.learn(
             remaining,
             callback=callback,
             progress_bar=args.progress,
-            reset_num_timesteps=args.resume is None,
+            reset_num_timesteps=checkpoint is None,
             tb_log_name="run",
         )
-    wall = time.perf_counter() - start
+    wall = clock()
     trained = int(model.num_timesteps)
     selected = trained
-    if run["keep"] == "best" and callback.best_step is not None:
-        selected = callback.best_step
-        model = cls.load(run_dir / BEST_MODEL_FILE, env=venv, device="cpu")
-        _load_norm(venv, run_dir / f"best_{NORM_FILE}")
+    if run["keep"] == "best" and progress.best_step is not None:
+        selected = progress.best_step
+        model = load_model(args.algo, run_dir / BEST_DIR / MODEL_FILE, env=venv, device="cpu")
+        _load_norm(venv, run_dir / BEST_DIR, {"run": run})
 
-    model.save(run_dir / MODEL_FILE)
+    with files.atomic_path(run_dir / MODEL_FILE) as temporary:
+        model.save(temporary)
     _save_norm(venv, run_dir / NORM_FILE)
     final = evaluate_model(model, venv, episodes)
     final.pop("return")
@@ -577,18 +1004,19 @@ def main(args: Args) -> dict[str, Any]:
         "evaluated_on": sorted({f"{e.scenario}" for e in episodes}),
         "evaluation_seeds": sorted({e.seed for e in episodes}),
         "selected_on": (sorted({e.scenario for e in episodes}) if run["keep"] == "best" else None),
+        "resumed_from": marker["resumed_from"],
     }
-    (run_dir / METADATA_FILE).write_text(json.dumps(metadata, indent=2, allow_nan=True) + "\n")
-    csv_path = run_dir / "evaluations.csv"
-    if csv_path.is_file():
-        plot_learning_curve(csv_path, run_dir / "learning_curve.png", f"{args.algo} {args.env}")
-    if args.ship:
-        target = shipped_model_dir(args.algo, args.env)
-        target.mkdir(parents=True, exist_ok=True)
-        for name in (MODEL_FILE, NORM_FILE, METADATA_FILE, "evaluations.csv", "learning_curve.png"):
-            if (run_dir / name).is_file():
-                shutil.copy2(run_dir / name, target / name)
+    text = json.dumps(metadata, indent=2, allow_nan=True) + "\n"
+    files.write_text(run_dir / METADATA_FILE, text)
+    if progress.rows:
+        plot_learning_curve(
+            run_dir / EVALUATIONS_FILE, run_dir / CURVE_FILE, f"{args.algo} {args.env}"
+        )
+    finished = {**marker, "status": "finished"}
+    files.write_text(run_dir / RUN_FILE, json.dumps(finished, indent=2) + "\n")
+    shipped = ship(run_dir, args.algo, args.env, args.seed) if args.ship else None
     venv.close()
     for env in {id(e.env): e.env for e in episodes}.values():
         env.close()
+    print(_summary(run_dir, metadata, shipped), flush=True)
     return metadata
