@@ -27,9 +27,15 @@ import numpy as np
 import gym_cnc  # noqa: F401  (registers the ids)
 from baselines import files
 from baselines.cognitive.policy import CognitivePolicy
-from baselines.comparison.jobs import build_policy, planned_reference, policy_options, rl_algo
+from baselines.comparison.jobs import (
+    action_mode,
+    build_policy,
+    planned_reference,
+    policy_options,
+    rl_algo,
+)
 from baselines.comparison.scenarios import ComparisonScenario, scenario
-from baselines.policies import POLICIES, make_policy
+from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
 from baselines.rl.hyperparams import ALGOS
 from gym_cnc.evaluation import Episode, metrics, rollout
 from gym_cnc.trajectories import Reference
@@ -110,11 +116,33 @@ def _table(mean: dict[str, float], args: Args) -> str:
     return "\n".join(lines)
 
 
+def _action_mode(args: Args) -> dict[str, Any] | None:
+    """The action mode of ``--model``'s or the shipped model's training (None: torques)."""
+    algo = rl_algo(args.policy)
+    if algo is None:
+        return None
+    from baselines.rl import policy as rl
+
+    if args.model is not None:
+        folder = Path(args.model)
+    elif args.scenario is None:
+        trained_on = RANDOM_ENV_ID if args.policy.endswith("-random") else args.env
+        folder = rl.shipped_model_dir(algo, trained_on, args.train_seed)
+    else:
+        return action_mode(args.policy, scenario(args.scenario), args.train_seed).to_dict()
+    if not (folder / rl.METADATA_FILE).is_file():
+        return None  # loading the policy names what is missing
+    return rl.model_action_mode(rl.read_metadata(folder)).to_dict()
+
+
 def _environment(args: Args) -> tuple[gym.Env[Any, Any], ComparisonScenario | None]:
+    """The env (in the action mode of the policy's model) and the scenario, if one."""
+    mode = _action_mode(args)
     if args.scenario is None:
-        return gym.make(args.env), None
+        kwargs: dict[str, Any] = {} if mode is None else {"action_mode": mode}
+        return gym.make(args.env, **kwargs), None
     spec = scenario(args.scenario)
-    return spec.make_env(), spec
+    return spec.make_env(mode), spec
 
 
 def main(args: Args) -> dict[str, Any]:

@@ -764,3 +764,24 @@ def test_atomic_dir_replaces_a_folder_whole(tmp_path: Path) -> None:
     with files.atomic_dir(tmp_path / "fresh") as folder:
         (folder / "a.txt").write_text("a")
     assert (tmp_path / "fresh" / "a.txt").read_text() == "a"
+
+
+def test_a_velocity_mode_model_is_trained_evaluated_and_run_in_velocity_mode(
+    tmp_path: Path,
+) -> None:
+    from baselines.rl.policy import load_policy
+    from baselines.rl.training import evaluation_episodes
+
+    hyperparams = tmp_path / "ppo.yaml"
+    extra = TINY_EXTRA["ppo"] + "\n  env_kwargs: {action_mode: velocity}"
+    hyperparams.write_text(TINY.format(extra=extra))
+    main(_args(tmp_path, "ppo", "run", hyperparams=hyperparams))
+    # The evaluation envs (dev scenarios or the id itself) take the run's action mode.
+    for eval_on in ("dev", "train"):
+        for episode in evaluation_episodes("gym_cnc/Square-v0", eval_on, 1, "velocity"):
+            assert episode.env.unwrapped.action_mode.name == "velocity"
+    velocity = gym.make("gym_cnc/Square-v0", action_mode="velocity")
+    policy = load_policy("ppo", velocity, path=tmp_path / "run")
+    assert policy.action_mode.name == "velocity"
+    with pytest.raises(ValueError, match=r"trained with action_mode .*velocity.*action_mode="):
+        load_policy("ppo", gym.make("gym_cnc/Square-v0"), path=tmp_path / "run")

@@ -25,6 +25,7 @@ from baselines.cognitive.policy import CognitivePolicy
 from baselines.comparison.scenarios import SCENARIOS, ComparisonScenario
 from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
 from baselines.rl.hyperparams import ALGOS
+from gym_cnc.actions import ActionMode
 from gym_cnc.evaluation import Episode, metrics, rollout
 from gym_cnc.trajectories import Reference
 
@@ -76,6 +77,33 @@ def missing_models(policy: str, scenarios: tuple[str, ...]) -> list[str]:
     """The env ids of the models ``policy`` needs on ``scenarios`` that are not shipped."""
     needed = {trained_on(policy, SCENARIOS[s]) for s in scenarios} - {None}
     return sorted(e for e in needed if e and not policy_train_seeds(policy, e))
+
+
+def action_mode(
+    policy: str, scenario: ComparisonScenario, train_seed: int | None = None
+) -> ActionMode:
+    """What ``policy``'s actions mean on ``scenario`` (``gym_cnc.actions``).
+
+    Wheel torques for a scripted policy; for an RL model the ``action_mode`` it was trained
+    with (its ``metadata.json``'s ``run.env_kwargs``; torques if it names none).
+    """
+    model_id = trained_on(policy, scenario)
+    if model_id is None:
+        return ActionMode()
+    from baselines.rl import policy as rl
+
+    algo = rl_algo(policy)
+    assert algo is not None, policy
+    folder = rl.shipped_model_dir(algo, model_id, train_seed)
+    if not (folder / rl.METADATA_FILE).is_file():
+        return ActionMode()  # load_policy names the missing model
+    return rl.model_action_mode(rl.read_metadata(folder))
+
+
+def make_env(policy: str, scenario: ComparisonScenario, train_seed: int | None = None) -> Any:
+    """``scenario``'s environment with the action mode ``policy`` acts in."""
+    mode = action_mode(policy, scenario, train_seed)
+    return scenario.make_env(None if mode == ActionMode() else mode.to_dict())
 
 
 def policy_options(policy: str, episode_seed: int) -> dict[str, Any]:
@@ -139,6 +167,8 @@ class JobResult:
         replan: for a re-planning policy on a scenario with obstacles: ``"ok"`` or
             ``"failed: <reason>"``; else None.
         episode: the recorded episode when ``job.keep_episode``.
+        action_mode: what the policy's actions meant (``gym_cnc.actions``): ``"torque"`` or
+            ``"velocity"``.
         followed: (K, 2) the (x, y) of the reference the policy followed when it differs from
             the environment's (the re-planned one), when ``job.keep_episode``.
         warnings: the warnings raised during the job (not part of the results).
@@ -149,6 +179,7 @@ class JobResult:
     timing: dict[str, float]
     replan: str | None = None
     episode: Episode | None = None
+    action_mode: str = "torque"
     followed: np.ndarray | None = None
     warnings: tuple[str, ...] = ()
 
@@ -176,10 +207,10 @@ def evaluate(
 
     This is the direct evaluation every number of the comparison comes from.
     """
-    env = scenario.make_env()
+    env = make_env(policy, scenario, train_seed)
     agent = build_policy(policy, scenario, env, episode_seed, train_seed)
     episode = rollout(env, agent, seed=episode_seed)
-    original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+    original = env.unwrapped.task.reference
     result = metrics(episode, planned_reference(agent, original))
     env.close()
     return result, episode, agent, env
@@ -210,6 +241,7 @@ def run_job(job: Job) -> JobResult:
         timing=timing,
         replan=replan,
         episode=episode if job.keep_episode else None,
+        action_mode=env.unwrapped.action_mode.name,
         followed=followed,
         warnings=tuple(dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)),
     )

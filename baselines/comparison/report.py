@@ -140,21 +140,26 @@ def information_lines(rows: Sequence[Row], policies: Sequence[str]) -> list[str]
             continue
         seeds = sorted({s for r in mine for s in r["train_seeds"]})
         models = sorted({_short(r["model"]) for r in mine if r["model"] != "scripted"})
+        modes = sorted({m for r in mine for m in r.get("action_modes", ["torque"])})
         body.append(
             [
                 policy,
                 inputs(policy),
+                ", ".join(modes),
                 ", ".join(models) or "scripted",
                 ", ".join(str(s) for s in seeds) or "—",
             ]
         )
-    header = ["policy", "inputs", "models (trained on)", "training seeds"]
+    header = ["policy", "inputs", "actions", "models (trained on)", "training seeds"]
     return [
         "## What each controller is given",
         "",
         "The scripted controllers read `env.unwrapped.task` at each episode start (privileged:",
         "the reference, and for the cognitive ones the obstacle vertices they re-plan around)",
-        "and the nominal robot; the RL policies see only the observation.",
+        "and the nominal robot; the RL policies see only the observation. Actions: `torque`,",
+        "the wheel torques (the paper's input); `velocity`, a commanded (v, ω) that an",
+        "inverse-dynamics servo on the nominal robot turns into torques (`gym_cnc.actions`).",
+        "Every effort and smoothness figure is of the torque applied.",
         "",
         *_markdown(header, body),
         "",

@@ -146,9 +146,15 @@ class ComparisonScenario:
             kwargs["randomize"] = dict(self.randomize)
         return kwargs
 
-    def make_env(self) -> gym.Env[Any, Any]:
-        """The environment of this scenario; reset it with an episode seed."""
-        return gym.make(self.env_id, **self.env_kwargs())
+    def make_env(self, action_mode: Any = None) -> gym.Env[Any, Any]:
+        """The environment of this scenario; reset it with an episode seed.
+
+        Args:
+            action_mode: what the controller's actions mean (``gym_cnc.actions``); None for
+                the env's default, wheel torques. The scenario is the same in every mode.
+        """
+        extra = {} if action_mode is None else {"action_mode": action_mode}
+        return gym.make(self.env_id, **self.env_kwargs(), **extra)
 
 
 def _obstacle(center: tuple[float, float], along_y: bool = False) -> Any:

@@ -148,7 +148,8 @@ def summarise(
     """One row per (scenario, policy), scenarios then policies in the given order.
 
     Each row holds ``scenario``, ``split``, ``kind``, ``policy``, ``model`` (the RL model's
-    training id, or ``scripted``), ``inputs``, ``train_seeds``, ``episodes``, ``completed``,
+    training id, or ``scripted``), ``inputs``, ``action_modes`` (what its actions meant, see
+    ``gym_cnc.actions``), ``train_seeds``, ``episodes``, ``completed``,
     ``collided``, ``left_arena`` (counts), ``<metric>_mean`` and ``<metric>_ci`` ([low, high],
     or None for one episode) over the completed episodes for :data:`MEAN_KEYS` present in them,
     ``min_clearance_worst`` (over every episode) and ``replan_failures``.
@@ -171,6 +172,7 @@ def summarise(
                 "policy": policy,
                 "model": trained_on(policy, spec) or "scripted",
                 "inputs": inputs(policy),
+                "action_modes": sorted({r.action_mode for r in runs}),
                 "train_seeds": sorted(
                     {r.job.train_seed for r in runs if r.job.train_seed is not None}
                 ),

@@ -9,9 +9,11 @@ defaults key by key. Two kinds of key are allowed:
   steps summed over the ``n_envs`` copies), ``checkpoint_freq``, and ``action_noise_std`` (TD3's
   Gaussian exploration noise, in normalised action units), and ``env_kwargs`` (keyword
   arguments of ``gym.make`` for the *training* copies only, e.g. ``terminate_on_collision:
-  false``; evaluation always uses the registered env unchanged), and ``init_from`` (warm start:
-  a registered id, whose shipped model of the same algorithm is loaded, or a ``train.py`` run
-  directory; training then continues from its weights and observation statistics), and
+  false``; evaluation uses the dev scenarios unchanged but for ``action_mode``, which says what
+  the model's actions mean and so applies to every env the model acts in), and ``init_from``
+  (warm start: a registered id, whose shipped model of the same algorithm is loaded, or a
+  ``train.py`` run directory; training then continues from its weights and observation
+  statistics), and
   ``keep`` (``last``, the default: ship the model as training ends; ``best``: the one of the
   evaluation during training with the best score, :func:`baselines.rl.training.eval_score`),
   and ``eval_on`` (``dev``, the default: the evaluation episodes are the first

@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from baselines.rl.hyperparams import ALGOS, algorithm_class
+from gym_cnc.actions import ActionMode, parse_action_mode
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 MODEL_FILE = "model.zip"
@@ -307,6 +308,27 @@ class SB3Policy:
             scale = 1.0 / np.sqrt(stats["var"] + float(stats["epsilon"]))
             self._norm = (stats["mean"], scale, float(stats["clip"]))
 
+    @property
+    def action_mode(self) -> ActionMode:
+        """What the model's actions mean (``gym_cnc.actions``): the ``action_mode`` of its
+        training copies (``metadata.json``'s ``run.env_kwargs``), torques if it names none."""
+        return model_action_mode(self.metadata)
+
+    def check_env(self, env: gym.Env[Any, Any]) -> None:
+        """Refuse an env whose actions mean something else than the model's.
+
+        Raises:
+            ValueError: naming the model's and the env's action modes and how to make the env.
+        """
+        mode = getattr(env.unwrapped, "action_mode", None)
+        if mode is None or mode == self.action_mode:
+            return
+        raise ValueError(
+            f"the model at {self.model_dir} was trained with action_mode "
+            f"{self.action_mode.to_dict()}, but this environment's is {mode.to_dict()}; make it "
+            f"with gym.make(id, action_mode={self.action_mode.name!r})"
+        )
+
     def normalize(self, observation: np.ndarray) -> np.ndarray:
         """The observation as the network saw it in training (VecNormalize's formula)."""
         obs = np.asarray(observation, dtype=np.float64)
@@ -327,6 +349,12 @@ class SB3Policy:
             self.normalize(observation), state=state, deterministic=deterministic
         )
         return action, state
+
+
+def model_action_mode(metadata: dict[str, Any]) -> ActionMode:
+    """The action mode a run's training copies used (``run.env_kwargs.action_mode``)."""
+    env_kwargs = metadata.get("run", {}).get("env_kwargs") or {}
+    return parse_action_mode(env_kwargs.get("action_mode"))
 
 
 def load_policy(
@@ -379,6 +407,7 @@ def load_policy(
     else:
         model_dir = Path(path)
     policy = SB3Policy(model_dir, algo=algo, observation_space=env.observation_space, env_id=env_id)
+    policy.check_env(env)
     seed = policy.metadata.get("seed")
     if path is None and seed is not None and model_dir.name != f"{SEED_PREFIX}{seed}":
         raise ValueError(

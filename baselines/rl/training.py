@@ -250,7 +250,9 @@ class EvalEpisode:
     seed: int
 
 
-def evaluation_episodes(env_id: str, eval_on: str, episodes: int) -> list[EvalEpisode]:
+def evaluation_episodes(
+    env_id: str, eval_on: str, episodes: int, action_mode: Any = None
+) -> list[EvalEpisode]:
     """The episodes a run is evaluated on (and, with ``keep: best``, selected on).
 
     Args:
@@ -260,12 +262,15 @@ def evaluation_episodes(env_id: str, eval_on: str, episodes: int) -> list[EvalEp
             base, such as ``gym_cnc/RandomTracking-v0``); ``"train"``: reset seeds
             0 … ``episodes`` - 1 of ``env_id`` itself.
         episodes: episodes per scenario.
+        action_mode: the training copies' ``env_kwargs["action_mode"]`` (what the model's
+            actions mean, ``gym_cnc.actions``); the evaluation envs get it too. None: torques.
 
     Raises:
         ValueError: an unknown ``eval_on``.
     """
+    extra = {} if action_mode is None else {"action_mode": action_mode}
     if eval_on == "train":
-        env = gym.make(env_id)
+        env = gym.make(env_id, **extra)
         return [EvalEpisode(env_id, env, seed) for seed in range(episodes)]
     if eval_on != "dev":
         raise ValueError(f"eval_on must be one of {EVAL_ON}, got {eval_on!r}")
@@ -275,7 +280,7 @@ def evaluation_episodes(env_id: str, eval_on: str, episodes: int) -> list[EvalEp
     chosen = [s for s in dev if s.base == env_id] or dev
     out = []
     for scenario in chosen:
-        env = scenario.make_env()
+        env = scenario.make_env(action_mode)
         out += [EvalEpisode(scenario.name, env, seed) for seed in scenario.seeds[:episodes]]
     return out
 
@@ -926,7 +931,12 @@ def main(args: Args) -> dict[str, Any]:
                 f"{args.run_dir}; a run resumes in its own directory"
             )
         check_checkpoint(checkpoint, args, info)
-    episodes = evaluation_episodes(args.env, run["eval_on"], run["eval_episodes"])
+    episodes = evaluation_episodes(
+        args.env,
+        run["eval_on"],
+        run["eval_episodes"],
+        (run.get("env_kwargs") or {}).get("action_mode"),
+    )
     tb_dir = _tensorboard_dir(run_dir)
     if checkpoint is not None:
         model, venv, progress = load_checkpoint(checkpoint, args.algo, tb_dir)
