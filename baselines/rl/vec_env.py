@@ -41,6 +41,8 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 import gym_cnc  # noqa: F401 - registers the ids
 from gym_cnc.vector import TrackingVectorEnv
 
+# baselines.rl.training's observation normalisation, as VecNormalize keywords.
+NORMALIZE_KWARGS: dict[str, Any] = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0}
 # What differs per copy, read from the vector env's per-row accessors.
 ROW_ATTRIBUTES: dict[str, Callable[[TrackingVectorEnv, int], Any]] = {
     "task": lambda envs, i: envs.task(i),
@@ -235,8 +237,8 @@ def make_vec_env(
         env_id: a registered id with a ``vector_entry_point`` (every gym-cnc id).
         n_envs: number of copies (rows), >= 1.
         seed: copy i starts from seed ``seed + i`` at the first ``reset()``; None draws one.
-        normalize: wrap in ``VecNormalize(norm_obs=True, norm_reward=False, clip_obs=10.0)``,
-            as training does.
+        normalize: wrap in ``VecNormalize(**NORMALIZE_KWARGS)``: observations only, clipped at
+            10, as training does.
         env_kwargs: keyword arguments of the env, passed to ``gym.make_vec`` untouched.
         monitor: wrap in ``VecMonitor``, which puts ``info["episode"]`` at episode ends.
 
@@ -254,5 +256,5 @@ def make_vec_env(
     if monitor:
         venv = VecMonitor(venv)
     if normalize:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=10.0)
+        venv = VecNormalize(venv, **NORMALIZE_KWARGS)
     return venv

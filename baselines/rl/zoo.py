@@ -42,6 +42,7 @@ from baselines.rl.hyperparams import ALGOS, HYPERPARAMS_DIR, load_hyperparams
 
 # What train.py uses where a file sets nothing: the same defaults, not a copy of them.
 from baselines.rl.training import _RUN_DEFAULTS
+from baselines.rl.vec_env import NORMALIZE_KWARGS
 from gym_cnc.registration import ENV_IDS
 
 ZOO_DIR = HYPERPARAMS_DIR / "zoo"
@@ -52,8 +53,6 @@ ZOO_COMMAND_LINE: dict[str, str] = {
     "eval_episodes": "--eval-episodes",
     "checkpoint_freq": "--save-freq",
 }
-# The observation normalisation of baselines.rl.training, as VecNormalize keywords.
-NORMALIZE_KWARGS: dict[str, Any] = {"norm_obs": True, "norm_reward": False, "clip_obs": 10.0}
 # Our activation names (baselines.rl.hyperparams) and the torch.nn classes Zoo's strings name.
 ACTIVATIONS: dict[str, str] = {
     "tanh": "Tanh",
