@@ -138,7 +138,7 @@ def test_the_ray_backend_without_ray_names_the_extra(
 
 @pytest.mark.slow
 def test_local_sweep_trains_every_run_and_a_rerun_skips_them(
-    local_sweep: tuple[Path, list[RunResult]],
+    local_sweep: tuple[Path, list[RunResult]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     root, results = local_sweep
     grid = [("ppo", 0), ("ppo", 1), ("sac", 0), ("sac", 1)]
@@ -168,6 +168,13 @@ def test_local_sweep_trains_every_run_and_a_rerun_skips_them(
     words = ["--algos", "ppo", "--envs", SQUARE, "--seeds", "0", "--timesteps", "256"]
     words += ["--runs-dir", str(root / "runs"), "--hyperparams-dir", str(root / "hyperparams")]
     assert cli([*words, "--no-progress"]) == 0
+    # --ship copies every finished run, skipped ones too, into its seed folder.
+    monkeypatch.setattr("baselines.rl.policy.MODELS_DIR", tmp_path / "models")
+    shipped = main(dataclasses.replace(_args(root), ship=True))
+    assert [r.status for r in shipped] == ["skipped"] * 4
+    for result in shipped:
+        folder = tmp_path / "models" / result.task.algo / "Square-v0" / f"seed{result.task.seed}"
+        _assert_same_run(Path(result.task.run_dir), folder)
     # A finished run of other settings is no run of this sweep: it fails, naming what differs.
     other = main(dataclasses.replace(_args(root), timesteps=512))
     assert [r.status for r in other] == ["failed"] * 4 and exit_status(other) == 1
