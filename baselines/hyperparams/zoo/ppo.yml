@@ -10,12 +10,15 @@
 # normalize is baselines.rl.training's VecNormalize: observations only, clipped at 10.
 
 gym_cnc/Lemniscate-v0:
-  # left out: eval_freq: 20000
-  # left out: checkpoint_freq: 250000
-  n_timesteps: 1000000
+  # left out: keep: "best"
+  # left out: eval_freq: 10000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 50000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -24,20 +27,18 @@ gym_cnc/Lemniscate-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/LemniscateObstacle-v0:
-  # left out: init_from: "gym_cnc/Lemniscate-v0"
   # left out: keep: "best"
-  # left out: zero_unseen: true
-  # left out: eval_freq: 20000
+  # left out: eval_freq: 10000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 250000
-  n_timesteps: 1000000
+  # left out: checkpoint_freq: 50000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -46,15 +47,18 @@ gym_cnc/LemniscateObstacle-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/Square-v0:
-  # left out: eval_freq: 20000
-  # left out: checkpoint_freq: 250000
-  n_timesteps: 1000000
+  # left out: keep: "best"
+  # left out: eval_freq: 10000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 50000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -63,19 +67,18 @@ gym_cnc/Square-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/SquareObstacle-v0:
-  # left out: init_from: "gym_cnc/Square-v0"
   # left out: keep: "best"
-  # left out: eval_freq: 20000
+  # left out: eval_freq: 10000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 250000
-  n_timesteps: 1000000
+  # left out: checkpoint_freq: 50000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -84,15 +87,18 @@ gym_cnc/SquareObstacle-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/Tracking-v0:
-  # left out: eval_freq: 20000
-  # left out: checkpoint_freq: 250000
-  n_timesteps: 1000000
+  # left out: keep: "best"
+  # left out: eval_freq: 10000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 50000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -101,17 +107,18 @@ gym_cnc/Tracking-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/RandomTracking-v0:
-  # left out: eval_freq: 50000
+  # left out: keep: "best"
+  # left out: eval_freq: 25000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 500000
-  n_timesteps: 2000000
+  # left out: checkpoint_freq: 100000
+  n_timesteps: 400000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   n_steps: 512
   batch_size: 256
   n_epochs: 10
@@ -120,4 +127,4 @@ gym_cnc/RandomTracking-v0:
   learning_rate: 0.0003
   ent_coef: 0.0
   clip_range: 0.2
-  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-2.0)
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
