@@ -6,10 +6,14 @@ The registry maps a name to a factory ``(env, **options) -> policy``; every poli
 * ``cognitive``, ``cognitive-literal``, ``backstepping``: the scripted controllers
   (``baselines.cognitive.policy``);
 * ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
-  (``baselines/models/<algo>/<EnvName>/``), or the one at ``path=`` (a ``train.py`` run
-  directory), or the shipped one trained on ``trained_on=`` another id;
+  (``baselines/models/<algo>/<EnvName>/seed<k>/``, the default seed unless ``train_seed=k``),
+  or the one at ``path=`` (a ``train.py`` run directory), or the shipped one trained on
+  ``trained_on=`` another id;
 * ``ppo-random``, ``sac-random``, ``td3-random``: the shipped model trained on
   ``gym_cnc/RandomTracking-v0``, for any env (generalisation).
+
+The scripted controllers output wheel torques and need an env in the torque action mode (the
+default); an RL model needs the action mode it was trained in (``SB3Policy.action_mode``).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import gymnasium as gym
 from baselines.cognitive.policy import BacksteppingPolicy, CognitivePolicy
 from baselines.rl.hyperparams import ALGOS
 
+SCRIPTED: tuple[str, ...] = ("cognitive", "cognitive-literal", "backstepping")
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
 PolicyFactory = Callable[..., Any]
@@ -80,4 +85,10 @@ def make_policy(name: str, env: gym.Env[Any, Any], **options: Any) -> Any:
         raise ValueError(
             f"unknown policy {name!r}; valid names: {', '.join(sorted(POLICIES))}"
         ) from None
+    mode = getattr(env.unwrapped, "action_mode", None)
+    if name in SCRIPTED and mode is not None and mode.name != "torque":
+        raise ValueError(
+            f"{name} outputs wheel torques, but this environment's action_mode is "
+            f"{mode.name!r}; make it with the default action_mode='torque'"
+        )
     return factory(env, **options)

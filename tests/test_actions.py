@@ -166,3 +166,12 @@ def test_scenario_file_sets_the_action_mode(tmp_path: Path) -> None:
     path.write_text("action_mode: speed\n")
     with pytest.raises(ValueError, match="action_mode must be one of"):
         TrackingEnv(scenario=path)
+
+
+def test_scripted_controllers_refuse_a_velocity_mode_env() -> None:
+    from baselines import make_policy
+
+    env = gym.make("gym_cnc/Lemniscate-v0", action_mode="velocity")
+    for name in ("cognitive", "cognitive-literal", "backstepping"):
+        with pytest.raises(ValueError, match=f"{name} outputs wheel torques"):
+            make_policy(name, env)

@@ -239,9 +239,16 @@ SHIPPED = [(algo, env_id) for algo in ALGOS for env_id in gym_cnc.registration.P
 
 @pytest.mark.parametrize(("algo", "env_id"), SHIPPED)
 def test_shipped_models_load_and_act_like_the_scripted_policies(algo: str, env_id: str) -> None:
-    env = gym.make(env_id)
+    from baselines.rl import policy as rl
+
+    mode = rl.model_action_mode(rl.read_metadata(rl.shipped_model_dir(algo, env_id)))
+    env = gym.make(env_id, action_mode=mode.to_dict())
     policy = make_policy(algo, env)
-    scripted = make_policy("backstepping", env)
+    assert policy.action_mode == mode == env.unwrapped.action_mode
+    if mode.name != "torque":  # a torque-mode env would misread the model's actions
+        with pytest.raises(ValueError, match="trained with action_mode"):
+            make_policy(algo, gym.make(env_id))
+    scripted = make_policy("backstepping", gym.make(env_id))
     obs, _ = env.reset(seed=0)
     action, state = policy.predict(obs, state=None, episode_start=np.array([True]))
     scripted_action, scripted_state = scripted.predict(obs, episode_start=np.array([True]))

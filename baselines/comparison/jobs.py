@@ -23,13 +23,12 @@ import numpy as np
 
 from baselines.cognitive.policy import CognitivePolicy
 from baselines.comparison.scenarios import SCENARIOS, ComparisonScenario
-from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
+from baselines.policies import POLICIES, RANDOM_ENV_ID, SCRIPTED, make_policy
 from baselines.rl.hyperparams import ALGOS
 from gym_cnc.actions import ActionMode
 from gym_cnc.evaluation import Episode, metrics, rollout
 from gym_cnc.trajectories import Reference
 
-SCRIPTED: tuple[str, ...] = ("cognitive", "cognitive-literal", "backstepping")
 TIMING_KEYS: tuple[str, ...] = ("median_compute_s",)  # wall clock: not reproducible
 # What each kind of controller is given (README, "Results").
 INPUTS: dict[str, str] = {
