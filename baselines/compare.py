@@ -222,16 +222,23 @@ def make_jobs(
 ) -> list[Job]:
     """Every (policy, scenario, training seed, episode seed) of the run, scenario by scenario.
 
-    The figures keep the exact paper episodes of each policy's first training seed.
+    The figures keep the exact paper episodes of each RL policy's default training seed (the
+    one ``make_policy`` loads, ``baselines.rl.policy.default_train_seed``).
     """
     jobs = []
     for name in scenarios:
         spec = SCENARIOS[name]
         seeds = spec.seeds[:episodes] if episodes is not None else spec.seeds
         for policy in policies:
-            train_seeds = policy_train_seeds(policy, trained_on(policy, spec))
+            model_id = trained_on(policy, spec)
+            train_seeds = policy_train_seeds(policy, model_id)
+            drawn = None
+            if model_id is not None and train_seeds:
+                from baselines.rl.policy import default_train_seed
+
+                drawn = default_train_seed(policy.split("-")[0], model_id)
             for train_seed in train_seeds:
-                keep = figures and spec.exact and train_seed == train_seeds[0]
+                keep = figures and spec.exact and train_seed == drawn
                 jobs += [Job(policy, name, e, train_seed, keep) for e in seeds]
     return jobs
 
@@ -333,6 +340,7 @@ def main(args: Args) -> dict[str, Any]:
     scored = tuple(s for s in scenarios if SCENARIOS[s].split == "test" and not SCENARIOS[s].exact)
     aggregates = summary.aggregate(results, policies, scored)
     ranking = summary.rank([r for r in rows if r["scenario"] in scored], policies)
+    seeds = summary.seed_rows(results, policies, scenarios)
     command = command_line(args)
     figure_paths: list[Path] = []
     if args.figures:
@@ -366,6 +374,7 @@ def main(args: Args) -> dict[str, Any]:
         policies,
         _notes(results, skipped),
         aggregate_link,
+        seeds,
     )
     report.write_episodes(out / "episodes.csv", report.episode_rows(results))
     report.write_json(
@@ -386,6 +395,7 @@ def main(args: Args) -> dict[str, Any]:
             "aggregates": aggregates,
             "ranking": ranking,
             "rows": rows,
+            "seeds": seeds,
         },
     )
     elapsed = time.perf_counter() - start
@@ -414,6 +424,7 @@ def main(args: Args) -> dict[str, Any]:
                 command,
                 Path(os.path.relpath(out.resolve() / "table.md", here)),
                 [Path(os.path.relpath(p.resolve(), here)) for p in shown],
+                seeds,
             ),
         )
 

@@ -424,6 +424,7 @@ def test_shipped_readme_block_is_generated_from_the_shipped_results() -> None:
         data["command"],
         Path("results/table.md"),
         [f for f in figures if (ROOT / f).is_file()],
+        data.get("seeds", []),
     )
     text, begin, end = report.readme_markers(ROOT / "README.md")
     block = [report.README_BEGIN, "", *lines]
@@ -499,3 +500,29 @@ def test_quick_readme_sets_only_its_timing_line(
     text = readme.read_text()
     assert text.startswith(block)  # the results are the full run's, never the quick one's
     assert "- `python -m baselines.compare --quick`: 1 episodes in " in text
+
+
+def test_seed_rows_take_the_median_over_training_seeds() -> None:
+    from baselines.comparison.jobs import Job, JobResult
+    from baselines.comparison.summary import seed_rows
+
+    def result(train_seed: int, episode: int, mse: float, done: bool = True) -> JobResult:
+        values = {"mse_x": mse, "mse_y": 2 * mse, "mse_theta": 3 * mse}
+        values.update(truncated=float(done), terminated=float(not done), collided=float(not done))
+        return JobResult(Job("ppo", "lemniscate", episode, train_seed), values, {})
+
+    results = [
+        result(0, 1000, 0.1),
+        result(0, 1001, 0.3),  # seed 0: 0.2
+        result(1, 1000, 0.5),
+        result(1, 1001, 9.0, done=False),  # seed 1: 0.5, one collision
+        result(2, 1000, 0.01),  # seed 2: 0.01
+        JobResult(Job("backstepping", "lemniscate", 1000), {"mse_x": 1.0}, {}),
+    ]
+    (row,) = seed_rows(results, ["ppo", "backstepping"], ["lemniscate"])
+    assert row["train_seeds"] == [0, 1, 2] and row["seeds_clean"] == 2
+    assert row["mse_x_median"] == pytest.approx(0.2)
+    assert row["mse_theta_median"] == pytest.approx(0.6)
+    assert [e["collided"] for e in row["per_seed"]] == [0, 1, 0]
+    lines = report.seed_lines([row])
+    assert any(line.startswith("| lemniscate | ppo | 3 |") and "| no |" in line for line in lines)

@@ -274,6 +274,72 @@ def table1_lines(rows: Sequence[Row]) -> list[str]:
     ]
 
 
+def _target(scenario: str) -> tuple[str, tuple[float, float, float]] | None:
+    """The issue's per-family target on a paper scenario: Table 1 (simulation) with the
+    obstacle, a quarter of it on the same path without."""
+    if scenario in PAPER_TABLE1:
+        return "Table 1", PAPER_TABLE1[scenario]["simulation"]
+    with_obstacle = f"{scenario}-obstacle"
+    if with_obstacle in PAPER_TABLE1:
+        values = PAPER_TABLE1[with_obstacle]["simulation"]
+        return "¼ Table 1", (values[0] / 4, values[1] / 4, values[2] / 4)
+    return None
+
+
+def seed_lines(seeds: Sequence[Row]) -> list[str]:
+    """The RL families' median MSE over training seeds on the randomised paper scenarios."""
+    body = []
+    for r in seeds:
+        spec = SCENARIOS[r["scenario"]]
+        target = _target(r["scenario"])
+        if r["split"] != "test" or not spec.paper or spec.exact or target is None:
+            continue
+        medians = [r[f"{k}_median"] for k in ("mse_x", "mse_y", "mse_theta")]
+        name, bound = target
+        met = all(m <= b for m, b in zip(medians, bound, strict=True))
+        n = len(r["train_seeds"])
+        worst = max((e["episodes"] - e["completed"] for e in r["per_seed"]), default=0)
+        body.append(
+            [
+                r["scenario"],
+                r["policy"],
+                str(n),
+                *(fmt(m) for m in medians),
+                f"{name}: " + ", ".join(fmt(b) for b in bound),
+                "yes" if met else "no",
+                f"{r['seeds_clean']}/{n}",
+                str(worst),
+            ]
+        )
+    if not body:
+        return []
+    header = [
+        "scenario",
+        "policy",
+        "seeds",
+        "MSE x [m²]",
+        "MSE y [m²]",
+        "MSE θ [rad²]",
+        "target",
+        "MSE ≤ target",
+        "seeds clean",
+        "most failures of a seed",
+    ]
+    return [
+        "## Training seeds",
+        "",
+        "Each RL family's MSE as the *median over its training seeds* of each seed's mean over",
+        "its completed randomised test episodes, against the targets the RL baselines are held",
+        "to: the paper's Table 1 (simulation) where the path has its obstacle, a quarter of the",
+        "same path's row where it has none. *MSE ≤ target* is about the MSE only; a family meets",
+        "its target when, also, every seed is clean (*seeds clean*: seeds that completed every",
+        "episode; *most failures of a seed*: the worst seed's failed episodes).",
+        "",
+        *_markdown(header, body),
+        "",
+    ]
+
+
 def scenario_lines(rows: Sequence[Row], level: str = "###") -> list[str]:
     """One section per scenario: a row per policy."""
     lines: list[str] = []
@@ -314,13 +380,16 @@ def write_table(
     policies: Sequence[str],
     notes: Sequence[str],
     figure: str | None,
+    seeds: Sequence[Row] = (),
 ) -> None:
-    """Write ``table.md``: header, protocol, inputs, aggregate, Table 1, every scenario, notes."""
+    """Write ``table.md``: header, protocol, inputs, aggregate, Table 1, seeds, every scenario,
+    notes."""
     test = [r for r in rows if r["split"] == "test"]
     dev = [r for r in rows if r["split"] == "dev"]
     lines = [*header, "", *PROTOCOL, "", *information_lines(rows, policies)]
     lines += aggregate_lines(aggregates, ranking, figure)
     lines += table1_lines(test)
+    lines += seed_lines(seeds)
     if test:
         lines += ["## Every test scenario", "", *scenario_lines(test)]
     if dev:
@@ -353,8 +422,9 @@ def readme_lines(
     command: str,
     table: Path,
     figures: Sequence[Path],
+    seeds: Sequence[Row] = (),
 ) -> list[str]:
-    """The README's results block: protocol, inputs, aggregate, Table 1, paper scenarios.
+    """The README's results block: protocol, inputs, aggregate, Table 1, seeds, paper scenarios.
 
     Args:
         rows: the summary rows.
@@ -364,6 +434,7 @@ def readme_lines(
         command: the command that reproduces the numbers.
         table: the full ``table.md`` (linked, relative to the README).
         figures: the aggregate figure, then a scenario figure (relative to the README).
+        seeds: the training-seed rows (``summary.seed_rows``).
     """
     test = [r for r in rows if r["split"] == "test"]
     paper = [r for r in test if SCENARIOS[r["scenario"]].paper]
@@ -377,6 +448,7 @@ def readme_lines(
         *_demote(information_lines(rows, policies)),
         *_demote(aggregate_lines(aggregates, ranking, aggregate_figure)),
         *_demote(table1_lines(test)),
+        *_demote(seed_lines(seeds)),
     ]
     if paper:
         lines += ["### The paper's scenarios", "", *scenario_lines(paper, "####")]

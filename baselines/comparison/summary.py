@@ -20,6 +20,11 @@ statistical precipice"; ``scipy.stats.bootstrap`` with one sample per scenario).
 discards the best and the worst quarter of the episodes, so a policy failing fewer than a
 quarter of them is not set by the failure score; more, and the failure score shows.
 
+**Training seeds** (:func:`seed_rows`): for an RL policy, each training seed's mean MSE over
+its own completed episodes, and the median of those over the seeds, the statistic the
+per-family targets are stated in; a seed that completed no episode has no MSE and is counted
+as not clean.
+
 **Ranking** (test split): in each scenario the policies are ordered by completed episodes,
 then by the mean position MSE of those; ties share the best rank. *mean rank* averages the
 place over the scenarios; *clean* counts the scenarios where every episode completed.
@@ -269,3 +274,53 @@ def rank(rows: Sequence[Row], policies: Sequence[str]) -> list[Row]:
     ]
     order = {p: i for i, p in enumerate(policies)}
     return sorted(table, key=lambda r: (r["mean_rank"], order[r["policy"]]))
+
+
+SEED_KEYS: tuple[str, ...] = ("mse_x", "mse_y", "mse_theta")
+
+
+def seed_rows(
+    results: Iterable[JobResult], policies: Sequence[str], scenarios: Sequence[str]
+) -> list[Row]:
+    """Per (scenario, RL policy): every training seed's MSE and the median over the seeds.
+
+    Each row holds ``scenario``, ``split``, ``policy``, ``train_seeds``, ``per_seed`` (one
+    mapping per seed: ``train_seed``, ``episodes``, ``completed``, ``collided`` and the mean of
+    each :data:`SEED_KEYS` over that seed's completed episodes, NaN if none), ``<key>_median``
+    (over the seeds with a mean) and ``seeds_clean`` (seeds that completed every episode).
+    Scripted policies (no training seed) have no row.
+    """
+    by_pair = _by_pair(results)
+    rows: list[Row] = []
+    for scenario in scenarios:
+        for policy in policies:
+            runs = [r for r in by_pair.get((scenario, policy), []) if r.job.train_seed is not None]
+            seeds = sorted({r.job.train_seed for r in runs if r.job.train_seed is not None})
+            if not seeds:
+                continue
+            per_seed = []
+            for seed in seeds:
+                episodes = [r.metrics for r in runs if r.job.train_seed == seed]
+                done = [m for m in episodes if completed(m)]
+                entry: Row = {
+                    "train_seed": seed,
+                    "episodes": len(episodes),
+                    "completed": len(done),
+                    "collided": sum(bool(m["collided"]) for m in episodes),
+                }
+                for key in SEED_KEYS:
+                    entry[key] = float(np.mean([m[key] for m in done])) if done else math.nan
+                per_seed.append(entry)
+            row: Row = {
+                "scenario": scenario,
+                "split": SCENARIOS[scenario].split,
+                "policy": policy,
+                "train_seeds": seeds,
+                "per_seed": per_seed,
+                "seeds_clean": sum(e["completed"] == e["episodes"] for e in per_seed),
+            }
+            for key in SEED_KEYS:
+                values = [e[key] for e in per_seed if math.isfinite(e[key])]
+                row[f"{key}_median"] = float(np.median(values)) if values else math.nan
+            rows.append(row)
+    return rows
