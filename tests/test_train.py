@@ -792,3 +792,28 @@ def test_a_velocity_mode_model_is_trained_evaluated_and_run_in_velocity_mode(
     assert policy.action_mode.name == "velocity"
     with pytest.raises(ValueError, match=r"trained with action_mode .*velocity.*action_mode="):
         load_policy("ppo", gym.make("gym_cnc/Square-v0"), path=tmp_path / "run")
+
+
+@pytest.mark.slow
+def test_the_numpy_vector_env_trains_and_resumes_the_same_model(tmp_path: Path) -> None:
+    """vec_env: numpy steps the same environments as DummyVecEnv: the same parameters."""
+    numpy_yaml = tmp_path / "numpy.yaml"
+    numpy_yaml.write_text(RESUME.format(extra=TINY_EXTRA["ppo"] + "\n  vec_env: numpy"))
+    main(_resume_args(tmp_path, "ppo", "dummy"))
+    numpy_meta = main(_args(tmp_path, "ppo", "numpy", hyperparams=numpy_yaml))
+    dummy, rows = _params(tmp_path / "dummy", "ppo"), _params(tmp_path / "numpy", "ppo")
+    for p, q in zip(dummy, rows, strict=True):
+        np.testing.assert_array_equal(p, q)
+    dummy_meta = json.loads((tmp_path / "dummy" / "metadata.json").read_text())
+    assert _scores(dummy_meta) == _scores(numpy_meta)
+    # (evaluations.csv's training return differs in the last bits: VecMonitor sums in float32.)
+    # Its checkpoints pickle the numpy vector env and resume exactly too.
+    short = _args(tmp_path, "ppo", "short", hyperparams=numpy_yaml, timesteps=192)
+    main(short)
+    checkpoint = tmp_path / "short" / "checkpoints" / "step_192"
+    main(dataclasses.replace(short, timesteps=256, resume=str(checkpoint)))
+    _assert_same_run(tmp_path / "numpy", tmp_path / "short", "ppo")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TINY.format(extra=TINY_EXTRA["ppo"] + "\n  vec_env: subproc"))
+    with pytest.raises(ValueError, match="vec_env must be one of"):
+        main(_args(tmp_path, "ppo", "bad", hyperparams=bad))

@@ -24,7 +24,10 @@ defaults key by key. Two kinds of key are allowed:
   and ``prefill`` (SAC/TD3 with ``init_from``: fill the replay buffer with this many steps of
   the warm-started policy's own actions before learning, instead of SB3's uniform-random
   warm-up of ``learning_starts`` steps), and ``zero_unseen`` (with ``init_from``: the
-  observation entries that never varied in the source env start with zero weights);
+  observation entries that never varied in the source env start with zero weights), and
+  ``vec_env`` (``dummy``, the default: SB3's ``DummyVecEnv`` of single envs; ``numpy``: the
+  rows of the id's numpy vector env, ``baselines.rl.vec_env``, the same environments step for
+  step);
 * any keyword argument of the Stable-Baselines3 algorithm's constructor (``learning_rate``,
   ``n_steps``, ``batch_size``, ``gamma``, ``policy_kwargs`` ...). ``policy_kwargs.activation_fn``
   is written as a name (``tanh``, ``relu``, ``elu``).
@@ -55,6 +58,7 @@ RUN_KEYS: dict[str, type | tuple[type, ...]] = {
     "eval_on": str,
     "prefill": int,
     "zero_unseen": bool,
+    "vec_env": str,
 }
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 # Set by train.py itself, never by a file.

@@ -105,6 +105,7 @@ from baselines.rl.policy import (
 from gym_cnc.evaluation import metrics, rollout
 from gym_cnc.registration import ENV_IDS
 
+VEC_ENVS: tuple[str, ...] = ("dummy", "numpy")  # the vec_env run key
 EVAL_KEYS: tuple[str, ...] = (
     "mse_x",
     "mse_y",
@@ -206,9 +207,26 @@ def _check_args(args: Args) -> None:
 
 
 def make_vec_env(
-    env_id: str, n_envs: int, seed: int, normalize: bool, env_kwargs: dict[str, Any] | None = None
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    normalize: bool,
+    env_kwargs: dict[str, Any] | None = None,
+    vec_env: str = "dummy",
 ) -> Any:
-    """``n_envs`` Monitor-wrapped copies in a DummyVecEnv, optionally VecNormalize-d."""
+    """``n_envs`` Monitor-wrapped copies in a DummyVecEnv, optionally VecNormalize-d.
+
+    With ``vec_env="numpy"`` the copies are the rows of the id's numpy vector env instead
+    (:func:`baselines.rl.vec_env.make_vec_env`), step for step the same environments, so the
+    same seed trains the same model; it pays off with many copies, not with our 4 (the
+    ``vec_env`` run key; ``benchmarks/bench_train.py`` measures both).
+    """
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
+    if vec_env == "numpy":
+        from baselines.rl import vec_env as numpy_vec_env
+
+        return numpy_vec_env.make_vec_env(env_id, n_envs, seed, normalize, env_kwargs)
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -943,7 +961,12 @@ def main(args: Args) -> dict[str, Any]:
         done = int(model.num_timesteps)
     else:
         venv = make_vec_env(
-            args.env, run["n_envs"], args.seed, run["normalize"], run.get("env_kwargs")
+            args.env,
+            run["n_envs"],
+            args.seed,
+            run["normalize"],
+            run.get("env_kwargs"),
+            run.get("vec_env", "dummy"),
         )
         model = _new_model(args, run, algo_kwargs, venv, tb_dir)
         progress = Progress(next_eval=run["eval_freq"], next_checkpoint=run["checkpoint_freq"])

@@ -26,6 +26,7 @@ trained with the same seed on either end with the same parameters.
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -220,6 +221,23 @@ class NumpyVecEnv(VecEnv):
         return rows
 
 
+class PicklableVecMonitor(VecMonitor):
+    """SB3's ``VecMonitor``, picklable (a training checkpoint pickles its environments).
+
+    SB3's ``VecEnvWrapper`` keeps ``class_attributes``, a dict of the class's members that holds
+    a ``mappingproxy``, which pickle refuses; it is rebuilt on unpickling.
+    """
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state.pop("class_attributes", None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.class_attributes = dict(inspect.getmembers(self.__class__))
+
+
 def make_vec_env(
     env_id: str,
     n_envs: int,
@@ -254,7 +272,7 @@ def make_vec_env(
     venv: VecEnv = NumpyVecEnv(vector_env)
     venv.seed(seed)  # used at the first reset, as SB3's make_vec_env does
     if monitor:
-        venv = VecMonitor(venv)
+        venv = PicklableVecMonitor(venv)
     if normalize:
         venv = VecNormalize(venv, **NORMALIZE_KWARGS)
     return venv

@@ -46,7 +46,14 @@ from baselines.rl.vec_env import NORMALIZE_KWARGS
 from gym_cnc.registration import ENV_IDS
 
 ZOO_DIR = HYPERPARAMS_DIR / "zoo"
-NO_ZOO_EQUIVALENT: tuple[str, ...] = ("init_from", "keep", "eval_on", "zero_unseen", "prefill")
+NO_ZOO_EQUIVALENT: tuple[str, ...] = (
+    "init_from",
+    "keep",
+    "eval_on",
+    "zero_unseen",
+    "prefill",
+    "vec_env",  # Zoo's --vec-env takes SB3's dummy/subproc, not our numpy vector env
+)
 # Zoo's --eval-freq, --eval-episodes and --save-freq; its evaluation is on the registered id.
 ZOO_COMMAND_LINE: dict[str, str] = {
     "eval_freq": "--eval-freq",
