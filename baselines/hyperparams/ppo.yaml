@@ -6,7 +6,7 @@
 #   linear acceleration against reference speeds below 0.3 m/s: PPO learnt a bang-bang policy
 #   (θ MSE 0.73 on the lemniscate after 1 M steps). In velocity mode, 150 k steps reach dev
 #   lemniscate MSE (0.0001, 0.0014, 0.006) and, from scratch, dev lemniscate-obstacle
-#   (0.002, 0.007, 0.03) without a collision.
+#   (0.002, 0.007, 0.03) without a collision (the square with its obstacle: see below).
 # - log_std_init -1 (std 0.37 of the ±1 command range): SB3's default std of 1 learnt slower and
 #   ended worse on the dev lemniscate at 50 k steps (θ 0.018 against 0.009).
 # - gamma 0.98: a horizon of ~50 steps (25 s), half a lemniscate lap.
@@ -40,8 +40,15 @@ default:
 # rather than an episode end to flee. Evaluation uses the dev scenarios, which do terminate.
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+# SquareObstacle-v0 from scratch (seed 0, 150 k steps) avoided the obstacle but lagged far
+# behind the reference on the dev scenarios (MSE x 0.14 m², and 1 or 2 of 6 dev episodes
+# collided in the last evaluations), so it warm-starts from the same seed's shipped
+# Square-v0 model, which already tracks the path, with the range readings' weights zeroed
+# (zero_unseen: they never varied on the path without the obstacle) and learns the detour.
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  init_from: gym_cnc/Square-v0
+  zero_unseen: true
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.
 gym_cnc/RandomTracking-v0:

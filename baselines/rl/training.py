@@ -97,11 +97,13 @@ from baselines.rl.policy import (
     env_name,
     load_model,
     load_normalization,
+    model_action_mode,
     read_json,
     read_metadata,
     save_normalization,
     shipped_model_dir,
 )
+from gym_cnc.actions import parse_action_mode
 from gym_cnc.evaluation import metrics, rollout
 from gym_cnc.registration import ENV_IDS
 
@@ -336,17 +338,29 @@ def _load_norm(venv: Any, folder: Path, meta: dict[str, Any], count: float | Non
         venv.obs_rms.count = float(count)
 
 
-def init_source(algo: str, init_from: str) -> Path:
+def init_source(algo: str, init_from: str, seed: int | None = None) -> Path:
     """The model directory ``init_from`` names: a registered id's shipped model, or a folder.
 
+    Args:
+        algo: the algorithm.
+        init_from: a registered id or a ``train.py`` run directory.
+        seed: for a registered id, the shipped model of this training seed (the warm-started
+            run's own, so that each seed of a family descends from the same seed of its
+            source); None: the default seed.
+
     Raises:
-        ValueError: neither a shipped model nor a run directory holding ``model.zip``.
+        ValueError: neither a shipped model (of that seed) nor a run directory holding
+            ``model.zip``.
     """
-    folder = shipped_model_dir(algo, init_from) if init_from in gym.registry else Path(init_from)
+    if init_from in gym.registry:
+        folder = shipped_model_dir(algo, init_from, seed)
+    else:
+        folder = Path(init_from)
     if not (folder / MODEL_FILE).is_file():
+        which = f" of training seed {seed}" if seed is not None else ""
         raise ValueError(
-            f"init_from {init_from!r}: no {MODEL_FILE} in {folder} (train and ship that model"
-            " first, or give a train.py run directory)"
+            f"init_from {init_from!r}: no {MODEL_FILE}{which} in {folder} (train and ship that"
+            " model first, or give a train.py run directory)"
         )
     return folder
 
@@ -413,8 +427,8 @@ def warm_start(
     varied in the source env (the range readings of a path without obstacles: variance ~1e-9)
     get unit variance, so that they enter the network at their own scale rather than 10^4
     times it, and with ``zero_unseen`` zero weights in every first layer, so that the networks
-    start as the source's and learn to use them. A registered id's source is its default
-    shipped seed (:func:`baselines.rl.policy.default_train_seed`).
+    start as the source's and learn to use them. A registered id's source is its shipped model
+    of this run's seed, in this run's action mode.
 
     Raises:
         ValueError: no such source, one whose files :class:`baselines.rl.policy.SB3Policy`
@@ -422,10 +436,16 @@ def warm_start(
             ``obs_norm.npz``, an unreadable ``model.zip``), a network other than the one this
             run asks for, or ``prefill`` for PPO.
     """
-    source = init_source(algo, run["init_from"])
+    source = init_source(algo, run["init_from"], seed)
     meta = read_metadata(source)
     registered = run["init_from"] if run["init_from"] in gym.registry else None
     check_metadata(meta, source / METADATA_FILE, algo, registered)
+    wanted_mode = parse_action_mode((run.get("env_kwargs") or {}).get("action_mode"))
+    if model_action_mode(meta) != wanted_mode:
+        raise ValueError(
+            f"init_from {run['init_from']!r}: {source} was trained with action_mode "
+            f"{model_action_mode(meta).name!r}, this run asks for {wanted_mode.name!r}"
+        )
     wanted = algo_kwargs.pop("policy_kwargs", None) or {}
     model = load_model(
         algo,

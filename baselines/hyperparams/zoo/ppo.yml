@@ -3,7 +3,7 @@
 # do not edit (tests/test_zoo.py checks that this file is what it writes).
 #
 # Left out, as a comment under each id that sets them:
-# - init_from, keep, eval_on, zero_unseen, prefill: Zoo has no equivalent
+# - init_from, keep, eval_on, zero_unseen, prefill, vec_env: Zoo has no equivalent
 #   (see baselines/rl/hyperparams.py for what they do in train.py);
 # - eval_freq (--eval-freq), eval_episodes (--eval-episodes), checkpoint_freq (--save-freq):
 #   Zoo sets them on the command line, for the whole run.
@@ -70,7 +70,9 @@ gym_cnc/Square-v0:
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/SquareObstacle-v0:
+  # left out: init_from: "gym_cnc/Square-v0"
   # left out: keep: "best"
+  # left out: zero_unseen: true
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000

@@ -3,7 +3,7 @@
 # do not edit (tests/test_zoo.py checks that this file is what it writes).
 #
 # Left out, as a comment under each id that sets them:
-# - init_from, keep, eval_on, zero_unseen, prefill: Zoo has no equivalent
+# - init_from, keep, eval_on, zero_unseen, prefill, vec_env: Zoo has no equivalent
 #   (see baselines/rl/hyperparams.py for what they do in train.py);
 # - eval_freq (--eval-freq), eval_episodes (--eval-episodes), checkpoint_freq (--save-freq):
 #   Zoo sets them on the command line, for the whole run.
