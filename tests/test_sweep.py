@@ -240,3 +240,22 @@ def test_an_interrupted_sweep_resumes_and_ends_as_an_uninterrupted_one(
     assert second[0].metadata["resumed_from"] == str(crashed / "checkpoints" / "step_128")
     for result in second:
         _assert_same_run(_run_dir(local_root, "ppo", result.task.seed), Path(result.task.run_dir))
+
+
+def test_warm_started_runs_wait_for_their_source(tmp_path: Path) -> None:
+    from baselines.rl.sweep import make_tasks, waves
+
+    args = _args(tmp_path, algos=("ppo",), envs=("gym_cnc/SquareObstacle-v0", SQUARE))
+    ppo = Path(args.hyperparams_dir) / "ppo.yaml"  # type: ignore[arg-type]
+    ppo.write_text(ppo.read_text() + f"{'gym_cnc/SquareObstacle-v0'}:\n  init_from: {SQUARE}\n")
+    tasks = make_tasks(args)
+    first, second = waves(tasks, ship=True)
+    assert [(t.env, t.seed) for t in first] == [(SQUARE, 0), (SQUARE, 1)]
+    assert [(t.env, t.seed) for t in second] == [("gym_cnc/SquareObstacle-v0", s) for s in (0, 1)]
+    with pytest.raises(ValueError, match="pass --ship"):
+        waves(tasks, ship=False)
+    # A source this sweep does not train is the shipped one: no wait, no --ship needed.
+    (alone,) = waves(
+        make_tasks(dataclasses.replace(args, envs=("gym_cnc/SquareObstacle-v0",))), False
+    )
+    assert len(alone) == 2

@@ -30,9 +30,10 @@ each run is seeded and runs torch on one thread (``baselines/rl/training.py``).
 * an unfinished run without a checkpoint: remove it and train afresh (``trained``);
 * anything else: fail (train.py never writes into a directory it did not make).
 
-So running an interrupted sweep's command again finishes it. The runs directory is checked for
-writability before any training starts. A failed run does not stop the others: the table
-gives its error (the traceback is in its log) and the exit status is 1.
+So running an interrupted sweep's command again finishes it. A run that warm-starts
+(``init_from``) from another run of the sweep waits for it (:func:`waves`). The runs
+directory is checked for writability before any training starts. A failed run does not stop
+the others: the table gives its error (the traceback is in its log) and the exit status is 1.
 
 **Results.** A progress bar over the runs, a line per finished run, and at the end a table of
 every run (algo, env, seed, status, steps, training wall time, the final dev MSE x, y, θ and
@@ -240,6 +241,42 @@ def make_tasks(args: Args) -> list[Task]:
                 run_dir = root / algo / env_name(env) / f"seed{seed}"
                 tasks.append(Task(algo, env, seed, str(run_dir), args.timesteps, hyperparams))
     return tasks
+
+
+def waves(tasks: list[Task], ship: bool) -> list[list[Task]]:
+    """The tasks in waves: a run that warm-starts from a run of this sweep comes after it.
+
+    A run whose hyperparameters say ``init_from: <id>`` starts from the shipped model of that
+    id and of its own seed (``baselines.rl.training.init_source``); when the sweep trains that
+    model too, the run goes in a later wave, which starts once the earlier waves have finished
+    and been shipped. Order of the grid within a wave.
+
+    Raises:
+        ValueError: such a run without ``--ship`` (it would start from whatever model was
+            shipped before, not from this sweep's).
+    """
+    by_key = {(t.algo, t.env, t.seed): t for t in tasks}
+    depth: dict[Task, int] = {}
+
+    def level(task: Task, seen: tuple[Task, ...] = ()) -> int:
+        if task in depth:
+            return depth[task]
+        source = load_hyperparams(task.algo, task.env, task.hyperparams).get("init_from")
+        parent = by_key.get((task.algo, source, task.seed)) if source else None
+        if parent is None or parent in seen:
+            depth[task] = 0
+            return 0
+        if not ship:
+            raise ValueError(
+                f"{task.algo} {task.env} warm-starts from {source} (init_from), which this "
+                "sweep trains too: pass --ship, so that it starts from this sweep's model"
+            )
+        depth[task] = 1 + level(parent, (*seen, task))
+        return depth[task]
+
+    for task in tasks:
+        level(task)
+    return [[t for t in tasks if depth[t] == d] for d in range(max(depth.values(), default=-1) + 1)]
 
 
 def finished_result(task: Task) -> RunResult | None:
@@ -470,27 +507,30 @@ def main(args: Args) -> list[RunResult]:
     """
     start = time.perf_counter()
     tasks = make_tasks(args)
+    ordered_waves = waves(tasks, args.ship)
     workers = _workers(args)
     if args.backend == "ray":
         import_ray()
     csv_path = files.check_writable(Path(args.runs_dir).resolve()) / SWEEP_FILE
     results: dict[Task, RunResult] = {}
-    todo = []
-    for task in tasks:  # the finished runs need no worker
-        try:
-            done = finished_result(task)
-        except ValueError as error:
-            done = RunResult(task, "failed", error=_message(error))
-        if done is None:
-            todo.append(task)
-        else:
-            results[task] = _shipped(done, args.ship)
-            tqdm.write(run_line(results[task]))
     write_csv(csv_path, tasks, results)
-    bar = tqdm(
-        total=len(tasks), initial=len(results), desc="sweep", unit="run", disable=not args.progress
-    )
-    if todo:
+    bar = tqdm(total=len(tasks), desc="sweep", unit="run", disable=not args.progress)
+    for wave in ordered_waves:
+        todo = []
+        for task in wave:  # the finished runs need no worker
+            try:
+                done = finished_result(task)
+            except ValueError as error:
+                done = RunResult(task, "failed", error=_message(error))
+            if done is None:
+                todo.append(task)
+            else:
+                results[task] = _shipped(done, args.ship)
+                bar.update()
+                tqdm.write(run_line(results[task]))
+        write_csv(csv_path, tasks, results)
+        if not todo:
+            continue
         if args.backend == "ray":
             finished = run_ray(todo, workers, args.address)
         else:
