@@ -40,15 +40,13 @@ default:
 # rather than an episode end to flee. Evaluation uses the dev scenarios, which do terminate.
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-# SquareObstacle-v0 from scratch (seed 0, 150 k steps) avoided the obstacle but lagged far
-# behind the reference on the dev scenarios (MSE x 0.14 m², and 1 or 2 of 6 dev episodes
-# collided in the last evaluations), so it warm-starts from the same seed's shipped
-# Square-v0 model, which already tracks the path, with the range readings' weights zeroed
-# (zero_unseen: they never varied on the path without the obstacle) and learns the detour.
+# SquareObstacle-v0 from scratch (seed 0, 150 k steps) avoids the dev obstacles but lags behind
+# the reference (best dev evaluation: MSE x 0.14 m², no failure). Warm-started from the same
+# seed's Square-v0 model instead (init_from, zero_unseen; seed 1), it tracked but collided in
+# every dev episode of every evaluation up to 120 k steps: it learnt to pass the training
+# obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-  init_from: gym_cnc/Square-v0
-  zero_unseen: true
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.
 gym_cnc/RandomTracking-v0:

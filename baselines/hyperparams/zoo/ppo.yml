@@ -70,9 +70,7 @@ gym_cnc/Square-v0:
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-1.0)
 
 gym_cnc/SquareObstacle-v0:
-  # left out: init_from: "gym_cnc/Square-v0"
   # left out: keep: "best"
-  # left out: zero_unseen: true
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000
