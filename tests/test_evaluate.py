@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -94,3 +95,25 @@ def test_episodes_of_the_cognitive_policy_follow_the_seed() -> None:
         one = main(Args(policy="cognitive", env="gym_cnc/SquareObstacle-v0", episodes=1, seed=seed))
         assert both["episodes"][i]["replanned_mse_y"] == one["episodes"][0]["replanned_mse_y"]
     assert both["episodes"][0]["replanned_mse_y"] != both["episodes"][1]["replanned_mse_y"]
+
+
+def test_every_option_has_help() -> None:
+    from baselines.evaluate import HELP
+
+    assert set(HELP) == {f.name for f in dataclasses.fields(Args)}
+
+
+def test_an_rl_policy_is_evaluated_in_its_models_action_mode() -> None:
+    """The shipped PPO commands velocities: evaluate builds the env in that mode by itself."""
+    from baselines.evaluate import _environment
+    from baselines.rl import policy as rl
+
+    mode = rl.model_action_mode(rl.read_metadata(rl.shipped_model_dir("ppo", "gym_cnc/Square-v0")))
+    env, _ = _environment(Args(policy="ppo", env="gym_cnc/Square-v0"))
+    assert env.unwrapped.action_mode == mode
+    env, _ = _environment(Args(policy="ppo", scenario="square-obstacle"))
+    assert env.unwrapped.action_mode == mode
+    env, _ = _environment(Args(policy="backstepping", env="gym_cnc/Square-v0"))
+    assert env.unwrapped.action_mode.name == "torque"
+    result = main(Args(policy="ppo", env="gym_cnc/Square-v0"))
+    assert result["mean"]["truncated"] == 1.0  # the episode ran to the end
