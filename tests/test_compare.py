@@ -47,10 +47,12 @@ def quick_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def _direct(policy: str, scenario: str, episode_seed: int, train_seed: str) -> dict[str, float]:
+def _direct(
+    policy: str, scenario: str, episode_seed: int, train_seed: str, action_mode: str = "torque"
+) -> dict[str, float]:
     """One episode through the public API only: gym.make, make_policy, env.reset(seed=...)."""
     spec = SCENARIOS[scenario]
-    env = gym.make(spec.env_id, **spec.env_kwargs())
+    env = gym.make(spec.env_id, **spec.env_kwargs(), action_mode=action_mode)
     options: dict[str, Any] = {"seed": episode_seed} if policy.startswith("cognitive") else {}
     if jobs.rl_algo(policy) is not None:
         options = {"train_seed": int(train_seed)}
@@ -67,7 +69,13 @@ def _float(cell: str) -> float | None:
 
 
 def _assert_row_reruns(row: dict[str, str]) -> None:
-    values = _direct(row["policy"], row["scenario"], int(row["episode_seed"]), row["train_seed"])
+    values = _direct(
+        row["policy"],
+        row["scenario"],
+        int(row["episode_seed"]),
+        row["train_seed"],
+        row.get("action_mode") or "torque",  # episodes.csv names what the actions meant
+    )
     for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque", "steps"):
         assert _float(row[key]) == values[key], (row["policy"], row["scenario"], key)
     assert row["completed"] == str(int(summary.completed(values)))
