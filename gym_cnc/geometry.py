@@ -11,7 +11,8 @@ Polygons are ``(N, 2)`` arrays of vertices in metres, convex and counter-clockwi
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -210,6 +211,81 @@ def segment_intersects_polygon(
     return ~(separated_by_edge | separated_by_segment)
 
 
+# Elements per temporary array of the padded queries: larger batches are cut into chunks of
+# rows, whose temporaries stay in cache (results are per row, so the same either way).
+_CHUNK_ELEMENTS = 8192
+_SKIP = np.array([0.0, np.inf])
+
+
+def _in_chunks(
+    query: Callable[..., FloatArray],
+    per_row: int,
+    edges: PaddedEdges,
+    row_arrays: tuple[FloatArray, ...],
+    *options: Any,
+) -> FloatArray:
+    """``query(edges, *row_arrays, *options)`` on chunks of rows, concatenated: (B, ...)."""
+    rows = row_arrays[0].shape[0]
+    chunk = max(1, _CHUNK_ELEMENTS // per_row)
+    if rows <= chunk:
+        return query(edges, *row_arrays, *options)
+    shared = edges.length2.shape[-1] == 1
+    parts = []
+    for start in range(0, rows, chunk):
+        part = slice(start, start + chunk)
+        part_edges = edges if shared else edges.rows(part)
+        parts.append(query(part_edges, *(a[part] for a in row_arrays), *options))
+    return np.concatenate(parts)
+
+
+class PaddedEdges(NamedTuple):
+    """The edges of padded convex polygons (:func:`padded_edges`), vertex-major.
+
+    Edge k of polygon p of batch row b is at ``[..., k, p, b]``: the queries reduce over the
+    vertex axis, and over the leading (x, y) axis of the stacked arrays. Edge k runs from
+    vertex k to vertex k + 1 (mod V); a padded edge has zero length.
+
+    Attributes:
+        start: (2, V, P, B) edge start points (x, y) [m].
+        edge: (2, V, P, B) edge vectors, end - start [m].
+        normal: (2, V, P, B) outward (unnormalised) normals (end_y - start_y, start_x - end_x)
+            [m].
+        length2: (V, P, B) squared edge lengths, 1 for padded (zero-length) edges [m²].
+        present: (P, B) whether the polygon exists (some vertex of it is real).
+    """
+
+    start: FloatArray
+    edge: FloatArray
+    normal: FloatArray
+    length2: FloatArray
+    present: NDArray[np.bool_]
+
+    def rows(self, index: NDArray[np.int64] | slice) -> PaddedEdges:
+        """The edges of the batch rows ``index``."""
+        return PaddedEdges._make(a[..., index] for a in self)
+
+
+def padded_edges(polys: FloatArray, mask: NDArray[np.bool_]) -> PaddedEdges:
+    """Edge data of padded polygons, computed once for many queries.
+
+    Args:
+        polys: (B, P, V, 2) counter-clockwise polygons, each padded to V vertices by repeating
+            its first vertex (see ``ObstacleMap.padded``).
+        mask: (B, P, V) true for real vertices; a row of false is an absent polygon.
+
+    Returns:
+        The :class:`PaddedEdges`.
+    """
+    start = np.ascontiguousarray(np.transpose(polys, (3, 2, 1, 0)))  # (2, V, P, B)
+    end = np.roll(start, -1, axis=1)
+    edge = end - start
+    length2 = edge[0] * edge[0] + edge[1] * edge[1]
+    length2 = np.where(length2 > 0.0, length2, 1.0)
+    normal = np.stack((edge[1], start[0] - end[0]))
+    present = np.ascontiguousarray(np.any(mask, axis=-1).T)
+    return PaddedEdges(start, edge, normal, length2, present)
+
+
 def padded_signed_distance(
     points: FloatArray, polys: FloatArray, mask: NDArray[np.bool_]
 ) -> FloatArray:
@@ -224,39 +300,47 @@ def padded_signed_distance(
     Returns:
         (B, P) distances; ``inf`` for absent polygons.
     """
-    n_poly, n_vert = polys.shape[1], polys.shape[2]
+    return edges_signed_distance(points, padded_edges(polys, mask))
+
+
+def edges_signed_distance(points: FloatArray, edges: PaddedEdges) -> FloatArray:
+    """:func:`padded_signed_distance` on precomputed :func:`padded_edges`.
+
+    Args:
+        points: (B, 2) points [m].
+        edges: the polygons' edges, of B batch rows or of one row shared by every point.
+
+    Returns:
+        (B, P) distances; ``inf`` for absent polygons.
+    """
+    n_vert, n_poly = edges.length2.shape[:2]
     if n_poly == 0:
         return np.zeros((points.shape[0], 0))
-    # Loop over the (small) vertex axis on (B, P) slices; padded edges have zero length.
-    px = points[:, 0, None]
-    py = points[:, 1, None]
-    best = np.full(np.broadcast_shapes(px.shape, polys.shape[:2]), np.inf)
-    inside = np.ones(best.shape, dtype=bool)
-    for k in range(n_vert):
-        ax, ay = polys[:, :, k, 0], polys[:, :, k, 1]
-        nxt = polys[:, :, (k + 1) % n_vert]
-        abx = nxt[..., 0] - ax
-        aby = nxt[..., 1] - ay
-        apx = px - ax
-        apy = py - ay
-        len2 = abx * abx + aby * aby
-        safe = np.where(len2 > 0.0, len2, 1.0)
-        t = (apx * abx + apy * aby) / safe
-        np.maximum(t, 0.0, out=t)
-        np.minimum(t, 1.0, out=t)
-        cx = apx - t * abx
-        cy = apy - t * aby
-        cx *= cx
-        cy *= cy
-        cx += cy
-        np.minimum(best, cx, out=best)
-        side = aby * apx - abx * apy  # > 0 outside that edge; 0 for padded edges
-        inside &= side <= 0.0
-    dist = np.sqrt(best)
-    present = np.zeros(mask.shape[:-1], dtype=bool)  # np.any over a short axis is slow
-    for k in range(mask.shape[-1]):
-        present |= mask[..., k]
-    return np.where(present, np.where(inside, -dist, dist), np.inf)
+    return _in_chunks(_signed_distance_chunk, n_vert * n_poly, edges, (points,))
+
+
+def _sum_xy(products: FloatArray) -> FloatArray:
+    """x + y of stacked (2, ...) components (np.add.reduce would turn -0.0 + -0.0 into 0.0)."""
+    return products[0] + products[1]
+
+
+def _signed_distance_chunk(edges: PaddedEdges, points: FloatArray) -> FloatArray:
+    # (2, V, P, B) arrays, summed over x and y and reduced over the vertices; padded edges
+    # have zero length.
+    ap = points.T[:, None, None, :] - edges.start
+    t = _sum_xy(ap * edges.edge)
+    t /= edges.length2
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
+    closest = ap - t * edges.edge
+    closest *= closest
+    dist = np.sqrt(np.minimum.reduce(_sum_xy(closest), axis=0))
+    # > 0 outside that edge, 0 for padded edges; inside when no edge has the point outside
+    # (NaN compares false either way).
+    side = _sum_xy(edges.normal * ap)
+    inside = np.maximum.reduce(side, axis=0) <= 0.0
+    signed = np.where(inside, -dist, dist)
+    return np.where(edges.present, signed, np.inf).T
 
 
 def padded_ray_distance(
@@ -278,45 +362,51 @@ def padded_ray_distance(
     Returns:
         (B, R) distance to the first hit, ``max_range`` where nothing is hit within range.
     """
-    n_poly, n_vert = polys.shape[1], polys.shape[2]
+    return edges_ray_distance(origins, directions, padded_edges(polys, mask), max_range)
+
+
+def edges_ray_distance(
+    origins: FloatArray, directions: FloatArray, edges: PaddedEdges, max_range: float
+) -> FloatArray:
+    """:func:`padded_ray_distance` on precomputed :func:`padded_edges`.
+
+    Args:
+        origins: (B, 2) ray origins [m].
+        directions: (B, R, 2) unit directions.
+        edges: the polygons' edges, of B batch rows or of one row shared by every ray.
+        max_range: longest distance reported [m].
+
+    Returns:
+        (B, R) distance to the first hit, ``max_range`` where nothing is hit within range.
+    """
+    n_vert, n_poly = edges.length2.shape[:2]
     if n_poly == 0:
         return np.full(directions.shape[:2], float(max_range))
-    # Loop over the (small) vertex axis on (B, R, P) slices. Padded (zero-length) edges have
-    # zero normals, so den == num == 0 there and t is NaN, which fmax/fmin skip. Adding 0.0
-    # turns a -0.0 den into +0.0, so a parallel edge with the origin outside it (num < 0) gives
-    # t = -inf: an empty exit interval, i.e. blocked.
-    ox = origins[:, None, 0, None]  # (B, 1, 1)
-    oy = origins[:, None, 1, None]
-    dx = np.ascontiguousarray(directions[..., 0])[..., None]  # (B, R, 1)
-    dy = np.ascontiguousarray(directions[..., 1])[..., None]
-    shape = np.broadcast_shapes(dx.shape, (polys.shape[0], 1, n_poly))
-    t_enter = np.zeros(shape)
-    t_exit = np.full(shape, np.inf)
-    t = np.empty(shape)
-    den = np.empty(shape)
-    entering = np.empty(shape, dtype=bool)
-    skip = np.array([0.0, np.inf])
-    for k in range(n_vert):
-        ax, ay = polys[:, None, :, k, 0], polys[:, None, :, k, 1]  # (B, 1, P)
-        nxt = polys[:, None, :, (k + 1) % n_vert]
-        nx = nxt[..., 1] - ay  # outward (unnormalised) normal
-        ny = ax - nxt[..., 0]
-        num = nx * (ax - ox) + ny * (ay - oy)  # (B, 1, P)
-        np.multiply(dx, nx, out=den)
-        den += dy * ny
-        den += 0.0
-        np.less(den, 0.0, out=entering)
-        # Branch-free selects (np.where is slow on random masks): t * False is 0 or NaN and
-        # fmax skips NaN; adding inf to entering edges' (finite) t takes them out of fmin.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.divide(num, den, out=t)
-            np.fmax(t_enter, t * entering, out=t_enter)
-        t += skip.take(entering.view(np.uint8))
-        np.fmin(t_exit, t, out=t_exit)
-    present = np.zeros(mask.shape[:-1], dtype=bool)  # np.any over a short axis is slow
-    for k in range(mask.shape[-1]):
-        present |= mask[..., k]
-    present = present[:, None]  # (B, 1, P)
-    hit = (t_enter <= t_exit) & present
+    per_row = n_vert * n_poly * directions.shape[1]
+    return _in_chunks(_ray_distance_chunk, per_row, edges, (origins, directions), max_range)
+
+
+def _ray_distance_chunk(
+    edges: PaddedEdges, origins: FloatArray, directions: FloatArray, max_range: float
+) -> FloatArray:
+    # (V, P, R, B) arrays. Padded (zero-length) edges have zero normals, so den == num == 0
+    # there and t is NaN, which fmax/fmin skip. Adding 0.0 turns a -0.0 den into +0.0, so a
+    # parallel edge with the origin outside it (num < 0) gives t = -inf: an empty exit
+    # interval, i.e. blocked.
+    num = _sum_xy(edges.normal * (edges.start - origins.T[:, None, None, :]))
+    rays = directions.transpose(2, 1, 0)[:, None, None]  # (2, 1, 1, R, B)
+    den = _sum_xy(rays * edges.normal[:, :, :, None])
+    den += 0.0
+    entering = den < 0.0
+    # Branch-free selects (np.where is slow on random masks): t * False is 0 or NaN and
+    # fmax skips NaN; adding inf to entering edges' (finite) t takes them out of fmin.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num[:, :, None] / den
+        t_entering = t * entering
+    t += _SKIP[entering.view(np.uint8)]
+    # Over the vertices in their order, from 0 and inf (the hits' signed zeros depend on it).
+    t_enter = np.fmax.reduce(t_entering, axis=0, initial=0.0)
+    t_exit = np.fmin.reduce(t, axis=0, initial=np.inf)
+    hit = (t_enter <= t_exit) & edges.present[:, None]
     dist = np.where(hit, t_enter, np.inf)
-    return np.minimum(np.min(dist, axis=-1), max_range)
+    return np.minimum(np.minimum.reduce(dist, axis=0), max_range).T

@@ -7,8 +7,9 @@ termination, truncation and info), because both call the same functions:
 
 * the plant, eqs. 2–3: :func:`gym_cnc.dynamics.step` with ``xp=numpy`` on (N,) arrays;
 * the reward: :func:`gym_cnc.rewards.reward_terms` with ``xp=numpy``;
-* clearance and range sensing: :func:`gym_cnc.geometry.padded_signed_distance` and
-  :func:`gym_cnc.geometry.padded_ray_distance` over all robots × polygons × edges at once;
+* clearance and range sensing: :func:`gym_cnc.geometry.edges_signed_distance` and
+  :func:`gym_cnc.geometry.edges_ray_distance` over all robots × polygons × edges at once, on
+  the obstacles' :func:`gym_cnc.geometry.padded_edges` computed once per scenario;
 * the scenarios: the public ``draw_scenario(rng)`` of one template single env (its
   ``sample_scenario`` and then its ``randomize``).
 
@@ -34,8 +35,10 @@ from gym_cnc.dynamics import Disturbance, DisturbanceRows
 from gym_cnc.env import INFO_KEYS, TrackingEnv
 from gym_cnc.geometry import (
     FloatArray,
-    padded_ray_distance,
-    padded_signed_distance,
+    PaddedEdges,
+    edges_ray_distance,
+    edges_signed_distance,
+    padded_edges,
     wrap_angle_batch,
 )
 from gym_cnc.random_env import RandomTrackingEnv
@@ -45,15 +48,6 @@ from gym_cnc.scenario import Scenario, Task
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 State = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
-
-
-_REF_COLUMNS = 6
-
-
-def _reference_table(scenario: Scenario) -> FloatArray:
-    """(K, 6) columns x_r, y_r, theta_r, v_r, omega_r and theta_r wrapped to [-pi, pi)."""
-    ref = scenario.reference.as_array()
-    return np.concatenate((ref, wrap_angle_batch(ref[:, 2])[:, None]), axis=1)
 
 
 class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
@@ -99,9 +93,18 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     been taken (the time limit is checked as Gymnasium's ``TimeLimit`` does, regardless of
     ``terminated``).
 
-    Auto-reset follows ``AutoresetMode.NEXT_STEP`` (as Gymnasium's ``CartPoleVectorEnv``): a
-    row that ended at step t is reset at step t + 1 instead of being stepped. Its action is
-    ignored; it returns the reset observation, reward 0 and ``terminated = truncated = False``.
+    Auto-reset follows ``autoreset_mode``, as Gymnasium's ``SyncVectorEnv`` does:
+
+    * ``AutoresetMode.NEXT_STEP`` (default, as ``CartPoleVectorEnv``): a row that ended at
+      step t is reset at step t + 1 instead of being stepped. Its action is ignored; it
+      returns the reset observation, reward 0 and ``terminated = truncated = False``.
+    * ``AutoresetMode.SAME_STEP``: a row that ends is reset within the step. The step returns
+      its reward, ``terminated`` and ``truncated``, but its reset observation and reset info
+      values; its step observation is in ``info["final_obs"]`` (an object array, None for
+      the other rows) and its step info in ``info["final_info"]`` (a dict of arrays with
+      masks, zero for the other rows). Its ``reward_<term>`` entries are 0 and masked out.
+      What SB3 wants (``baselines.rl.vec_env.NumpyVecEnv``).
+
     A fixed-scenario env resets a row by copying its initial state; ``RandomTrackingVectorEnv``
     and any env with ``randomize`` draw the row's next scenario from the row's own generator,
     which is the only per-row Python work of a step.
@@ -137,9 +140,14 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     ## Performance
 
     ``benchmarks/bench_env.py`` measures it. A step is a fixed number of numpy calls on (N,)
-    and (N, P, V) arrays, so small N pays their overhead (use the single env for one robot).
-    Robots whose nearest obstacle lies beyond ``sensor_range`` are not ray-cast: they read 1
-    exactly.
+    and (V, P, N) arrays, so small N pays their overhead (use the single env for one robot);
+    up to :attr:`scalar_plant_rows` rows the plant is integrated row by row on floats (the same
+    ``dynamics.step``, as the single env calls it), which costs less there. Work that cannot
+    change is skipped: robots whose nearest obstacle lies beyond ``sensor_range`` are not
+    ray-cast (they read 1 exactly); the disturbance's terms are computed once when every row
+    is at the same instant with the same disturbance; rows that share their reference and
+    obstacles (no ``sample_scenario`` override) share one table of each; a fixed-scenario
+    row's reset observation and info are evaluated once. None of this changes a result.
 
     ## Arguments
 
@@ -147,6 +155,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     * ``render_mode``: must be None (render a single env instead).
     * ``max_episode_steps``: optional time limit per episode [steps] (``gym.make_vec`` passes
       the id's).
+    * ``autoreset_mode``: ``AutoresetMode.NEXT_STEP`` (default) or ``SAME_STEP`` (or their
+      values ``"NextStep"``, ``"SameStep"``); see above.
     * every other keyword: those of :class:`~gym_cnc.env.TrackingEnv`
       (:class:`~gym_cnc.random_env.RandomTrackingEnv` for ``RandomTrackingVectorEnv``).
 
@@ -172,12 +182,17 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
     env_class: type[TrackingEnv] = TrackingEnv
+    # Up to this many rows the plant is integrated row by row on floats (the single env's
+    # xp=math path of the same dynamics.step), where numpy's per-call overhead on (N,) arrays
+    # costs more than the arithmetic; beyond, on (N,) arrays.
+    scalar_plant_rows: int = 16
 
     def __init__(
         self,
         num_envs: int = 1,
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **kwargs: Any,
     ) -> None:
         if (
@@ -199,6 +214,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             raise ValueError(
                 f"max_episode_steps must be an integer >= 1 or None, got {max_episode_steps!r}"
             )
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.render_mode = None
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
@@ -222,12 +239,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._sensor_range = template.sensor_range
         # Reference rows looked up per step: the current sample and the previews.
         self._lookahead = np.array((0, *template.preview_steps), dtype=np.int64)
-        # A subclass that does not override sample_scenario, without randomize, keeps one
-        # scenario for ever.
-        self._fixed = (
-            type(template).sample_scenario is TrackingEnv.sample_scenario
-            and not template.randomization.active
-        )
+        # A subclass that does not override sample_scenario keeps one reference and one
+        # obstacle map for ever (randomize changes neither): the rows share one table of each.
+        self._shared_tables = type(template).sample_scenario is TrackingEnv.sample_scenario
+        # Without randomize either, every episode of every row is the same scenario.
+        self._fixed = self._shared_tables and not template.randomization.active
 
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -239,21 +255,23 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._tasks: list[Task] = [template.task] * n
         self._scenarios: list[Scenario] = [scenario] * n
         self._last = np.zeros(n, dtype=np.int64)
-        self._arena = np.zeros((n, 4))
+        self._arena = np.zeros((4, n))  # (x_min, x_max, y_min, y_max) rows
         self._initial_pose = np.zeros((n, 3))
         self._amplitude = np.tile(scenario.disturbance.amplitude, (n, 1))  # (rows, 2)
         self._phase = np.full(n, scenario.disturbance.phase)
         self._has_obstacles = np.zeros(n, dtype=bool)
-        self._ref = np.zeros((n, 2, _REF_COLUMNS))  # (rows, K_max, 6), see _reference_table
+        # Reference tables (rows, K_max, ...), see _reference_tables; one row when shared.
+        self._ref_xy = np.zeros((n, 2, 2))
+        self._ref_now = np.zeros((n, 2, 6))
         self._polys = np.zeros((n, 0, 3, 2))  # (rows, P_max, V_max, 2), ObstacleMap.padded
         self._mask = np.zeros((n, 0, 3), dtype=bool)
-        if self._fixed:
-            # One shared table: rows index it with base 0 and broadcast over obstacles.
-            self._ref = _reference_table(scenario)[None]
+        if self._shared_tables:
+            self._ref_xy, self._ref_now = (t[None] for t in _reference_tables(scenario))
             polys, mask = scenario.obstacles.padded()
             self._polys, self._mask = polys[None], mask[None]
             self._write_task_rows(np.arange(n), [scenario] * n, [template.task] * n)
-        self._row_base = np.zeros((n, 1), dtype=np.int64)
+        self._edges = padded_edges(self._polys, self._mask)
+        self._row_base: IntArray | None = None
         self._update_row_base()
 
         self._state: State | None = None
@@ -262,6 +280,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._torque = np.zeros((n, 2))
         self._effort = np.zeros((n, 2))  # torque / torque_limit, for the reward
         self._prev_done = np.zeros(n, dtype=bool)
+        self._reset_cache: tuple[np.ndarray, dict[str, Any]] | None = None
 
     # -- Gymnasium API ---------------------------------------------------------------------
 
@@ -293,26 +312,19 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             for i in rows:
                 if seeds[i] is not None or self._rngs[i] is None:
                     self._rngs[i], _ = seeding.np_random(seeds[i])
-            self._draw_scenarios(rows)
         if self._state is None:
             n = self.num_envs
             self._state = tuple(np.zeros(n) for _ in range(5))  # type: ignore[assignment]
-        self._reset_rows(rows)
+        self._start_episodes(rows)
         self._prev_done[rows_mask] = False
-
-        x, y, _, _, _ = self._current_state()
-        lookup = self._lookup()
-        nearest = self._nearest(x, y)
-        clearance = nearest - self._robot.footprint_radius
-        distance = np.hypot(lookup[:, 0, 0] - x, lookup[:, 0, 1] - y)
-        obs = self._observation(lookup, nearest)
-        info = self._info(lookup, clearance, clearance <= 0.0, distance, rows_mask)
+        obs, info, _ = self._evaluate(None)
+        _add_masks(info, INFO_KEYS, rows_mask)
         return obs, info
 
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, FloatArray, BoolArray, BoolArray, dict[str, Any]]:
-        """Step every row; rows that ended at the previous step are reset instead.
+        """Step every row; rows that ended are reset as ``autoreset_mode`` says.
 
         Args:
             actions: (N, 2) normalised actions, clipped to [-1, 1]: wheel torques (a_L, a_R)
@@ -328,8 +340,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if self._state is None:
             raise error.ResetNeeded("call reset() before step()")
         clipped = self._check_actions(actions)
-        resetting = self._prev_done
-        any_reset = bool(resetting.any())
+        resetting = self._prev_done  # never set in SAME_STEP mode
+        any_reset = np.count_nonzero(resetting) > 0
         previous = self._effort
         self._action = clipped
         (tau_l, tau_r), (u_l, u_r) = self._action_mode.torques(
@@ -340,47 +352,44 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             self._control_dt,
             xp=np,
         )
-        self._torque = np.stack((tau_l, tau_r), axis=1)
-        self._effort = np.stack((u_l, u_r), axis=1)
-        self._state = self._integrate(self._state, self._torque, self._k)
-        self._k = self._k + 1
+        self._torque = _columns(tau_l, tau_r)
+        self._effort = _columns(u_l, u_r)
+        self._state = self._integrate()
+        self._k += 1
         if any_reset:
-            rows = np.flatnonzero(resetting)
-            if not self._fixed:
-                self._draw_scenarios(rows)
-            self._reset_rows(rows)
+            self._start_episodes(resetting.nonzero()[0])
 
-        x, y, theta, _, _ = self._state
-        lookup = self._lookup()
-        nearest = self._nearest(x, y)
-        clearance = nearest - self._robot.footprint_radius
-        collided = clearance <= 0.0
-        distance = np.hypot(lookup[:, 0, 0] - x, lookup[:, 0, 1] - y)
+        obs, info, (e_theta, distance, collided) = self._evaluate(None)
         terms = reward_terms(
             distance,
-            wrap_angle_batch(lookup[:, 0, 2] - theta),
+            wrap_angle_batch(e_theta),
             (self._effort[:, 0], self._effort[:, 1]),
             (previous[:, 0], previous[:, 1]),
             collided,
             self._weights,
             xp=np,
         )
-        terminated, truncated = self._episode_end(x, y, collided)
+        terminated, truncated = self._episode_end(collided)
         if any_reset:
             for term in terms:
                 term[resetting] = 0.0
             terminated[resetting] = False
             truncated[resetting] = False
         reward = terms[0] + terms[1] + terms[2] + terms[3] + terms[4]
-        self._prev_done = terminated | truncated
+        done = terminated | truncated
 
-        obs = self._observation(lookup, nearest)
-        info = self._info(lookup, clearance, collided, distance, np.ones(self.num_envs, bool))
+        _add_masks(info, INFO_KEYS, np.ones(self.num_envs, dtype=bool))
         stepped = ~resetting
-        if stepped.any():  # as SyncVectorEnv: a key is present when some row has it
+        if (
+            not any_reset or stepped.any()
+        ):  # as SyncVectorEnv: a key is present when some row has it
             for name, term in zip(REWARD_TERMS, terms, strict=True):
                 info[f"reward_{name}"] = term
                 info[f"_reward_{name}"] = stepped.copy()
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+            self._prev_done = done
+        elif np.count_nonzero(done):
+            self._reset_ended(done, obs, info)
         return obs, reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -466,24 +475,63 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 f"actions must have shape {shape} (normalised tau_L, tau_R per row), "
                 f"got shape {a.shape}"
             )
-        finite = np.isfinite(a)
-        if not finite.all():
-            bad = np.flatnonzero(~finite.all(axis=1)).tolist()
-            raise ValueError(f"actions must be finite, got NaN or inf in rows {bad}")
+        # One sum instead of an isfinite array: finite unless some entry is not (or the sum
+        # of huge finite ones overflows, which the full check then lets through).
+        if not math.isfinite(np.add.reduce(a, axis=None)):
+            finite = np.isfinite(a)
+            if not finite.all():
+                bad = np.flatnonzero(~finite.all(axis=1)).tolist()
+                raise ValueError(f"actions must be finite, got NaN or inf in rows {bad}")
         # min(max(a, -1), 1) as in the single env; np.clip costs ~30 µs on small arrays.
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        clipped = np.maximum(a, -1.0)
+        return np.minimum(clipped, 1.0, out=clipped)
 
-    def _integrate(self, state: State, torque: FloatArray, k: IntArray) -> State:
+    def _integrate(self) -> State:
         """Eqs. 2–3 over one control period for every row (``gym_cnc.dynamics.step``)."""
+        state, torque, k = self._current_state(), self._torque, self._k
+        if self.num_envs <= self.scalar_plant_rows:
+            return self._integrate_rows(state, torque, k)
+        t0: Any = k * self._control_dt
+        # Rows at one instant with one disturbance: its terms are the same for every row, so
+        # dynamics.step computes them once on the float t0 (the same numbers).
+        if not self._per_row_disturbance and k[0] == k[-1] and (k == k[0]).all():
+            t0 = int(k[0]) * self._control_dt
         return dynamics.step(
             state,
             (torque[:, 0], torque[:, 1]),
-            k * self._control_dt,
+            t0,
             self._robot,
             self._disturbance,
             self._quadrature,
             xp=np,
         )
+
+    def _integrate_rows(self, state: State, torque: FloatArray, k: IntArray) -> State:
+        """:meth:`_integrate` row by row on floats, with the single env's scenario disturbance."""
+        dt = self._control_dt
+        if self._per_row_disturbance:
+            disturbances = [scenario.disturbance for scenario in self._scenarios]
+        else:
+            disturbances = [self._disturbance] * self.num_envs  # type: ignore[list-item]
+        rows = [
+            dynamics.step(row, (tau_l, tau_r), k_i * dt, self._robot, w, self._quadrature)
+            for row, tau_l, tau_r, k_i, w in zip(
+                zip(*(s.tolist() for s in state), strict=True),
+                torque[:, 0].tolist(),
+                torque[:, 1].tolist(),
+                k.tolist(),
+                disturbances,
+                strict=True,
+            )
+        ]
+        x, y, theta, v, omega = (np.array(column) for column in zip(*rows, strict=True))
+        return x, y, theta, v, omega
+
+    def _start_episodes(self, rows: IntArray) -> None:
+        """Start the rows' next episodes: draw their scenarios (unless fixed), reset them."""
+        if not self._fixed:
+            self._draw_scenarios(rows)
+        self._reset_rows(rows)
 
     def _reset_rows(self, rows: IntArray) -> None:
         """Put the rows (indices) at their initial pose, at rest, at sample 0."""
@@ -498,57 +546,168 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._torque[rows] = 0.0
         self._effort[rows] = 0.0
 
-    def _lookup(self) -> FloatArray:
-        """(N, 1 + len(preview_steps), 6) reference rows at k and at k + preview (clamped)."""
-        index = np.minimum(self._k[:, None] + self._lookahead, self._last[:, None])
-        table = self._ref.reshape(-1, _REF_COLUMNS)
-        return np.take(table, self._row_base + index, axis=0)
+    def _reset_ended(self, done: BoolArray, obs: np.ndarray, info: dict[str, Any]) -> None:
+        """SAME_STEP auto-reset: start the ended rows' next episodes within this step.
 
-    def _nearest(self, x: FloatArray, y: FloatArray) -> FloatArray:
-        """(N,) signed distance from each robot's centre to its nearest obstacle [m] (or inf)."""
+        As Gymnasium's ``SyncVectorEnv`` in that mode: the ended rows' step observation and
+        info go to ``info["final_obs"]`` (an object array, None elsewhere) and
+        ``info["final_info"]`` (zero and masked out elsewhere); ``obs`` and the info keys get
+        their reset values, and their ``reward_<term>`` entries are 0 and masked out. Only
+        the ended rows are evaluated again.
+        """
+        rows = done.nonzero()[0]
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i, row_obs in zip(rows, obs[rows], strict=True):
+            final_obs[i] = row_obs
+        final_info: dict[str, Any] = {}
+        for key in [key for key in info if not key.startswith("_")]:
+            value = np.zeros_like(info[key])
+            value[rows] = info[key][rows]
+            final_info[key] = value
+            final_info[f"_{key}"] = done.copy()
+        self._start_episodes(rows)
+        obs[rows], reset_info = self._reset_values(rows)
+        for key in INFO_KEYS:
+            info[key][rows] = reset_info[key]
+        for name in REWARD_TERMS:
+            if rows.size == self.num_envs:
+                del info[f"reward_{name}"], info[f"_reward_{name}"]
+            else:
+                info[f"reward_{name}"][rows] = 0.0
+                info[f"_reward_{name}"][rows] = False
+        info["final_obs"], info["_final_obs"] = final_obs, done.copy()
+        info["final_info"], info["_final_info"] = final_info, done.copy()
+
+    def _reset_values(self, rows: IntArray) -> tuple[np.ndarray, dict[str, Any]]:
+        """The observations and info of the rows just reset (:meth:`_evaluate` of them).
+
+        A fixed-scenario row always starts from the same state, so its reset values are
+        evaluated once and reused (broadcast over the rows).
+        """
+        if not self._fixed:
+            return self._evaluate(rows)[:2]
+        if self._reset_cache is None:
+            self._reset_cache = self._evaluate(rows[:1])[:2]
+        return self._reset_cache
+
+    def _evaluate(
+        self, rows: IntArray | None
+    ) -> tuple[np.ndarray, dict[str, Any], tuple[FloatArray, FloatArray, BoolArray]]:
+        """Observations and info (without masks) of every row (None) or of ``rows``.
+
+        Also returns what the reward needs: (heading error theta_r - theta, unwrapped [rad],
+        distance to the reference point [m], collided).
+        """
+        sel: IntArray | slice = slice(None) if rows is None else rows
+        x, y, theta, v, omega = (column[sel] for column in self._current_state())
+        k = self._k[sel]
+        n = len(x)
+        # The reference samples at k and at k + preview (clamped to the last).
+        index = np.minimum(k[:, None] + self._lookahead, self._last[sel, None])
+        if self._row_base is not None:
+            index += self._row_base[sel]
+        ref_xy = self._ref_xy.reshape(-1, 2).take(index, axis=0)  # (n, 1 + n_preview, 2)
+        ref_now = self._ref_now.reshape(-1, 6).take(index[:, 0], axis=0)  # (n, 6)
+
+        # Reference points in the robot frame, entry for entry TrackingEnv._observation's:
+        # (forward, left) = (c dx + s dy, c dy - s dx), products summed in that order.
+        points = _columns(x, y)
+        delta = ref_xy - points[:, None]  # (n, 1 + n_preview, 2): dx, dy
+        sin_theta = np.sin(theta)[:, None, None]
+        frame = delta * np.cos(theta)[:, None, None]
+        frame += delta[..., ::-1] * (sin_theta * _PLUS_MINUS)
+        e_theta = ref_now[:, 3] - theta
+        nearest = self._nearest(points, rows)
+
+        # Written straight into float32: the same rounding as the single env's np.array(...).
+        n_preview = len(self._lookahead) - 1
+        obs = np.empty((n, 10 + 2 * n_preview + len(self._sensor_angles)), dtype=np.float32)
+        obs[:, 0:2] = frame[:, 0]
+        obs[:, 2] = np.sin(e_theta)
+        obs[:, 3] = np.cos(e_theta)
+        obs[:, 4:6] = ref_now[:, 4:6]
+        obs[:, 6] = v
+        obs[:, 7] = omega
+        obs[:, 8:10] = self._action[sel]
+        obs[:, 10 : 10 + 2 * n_preview] = frame[:, 1:].reshape(n, 2 * n_preview)
+        obs[:, 10 + 2 * n_preview :] = self._ranges(points, theta, nearest, rows)
+
+        clearance = nearest - self._robot.footprint_radius
+        collided = clearance <= 0.0
+        distance = np.hypot(delta[:, 0, 0], delta[:, 0, 1])
+        info: dict[str, Any] = {
+            "pose": _columns(x, y, wrap_angle_batch(theta)),
+            "reference_pose": ref_now[:, :3].copy(),
+            "time": k * self._control_dt,
+            "torque": self._torque[sel].copy(),
+            "velocity": _columns(v, omega),
+            "collided": collided,
+            "clearance": clearance,
+            "tracking_error": distance,
+        }
+        return obs, info, (e_theta, distance, collided)
+
+    def _row_edges(self, rows: IntArray | None) -> PaddedEdges:
+        """The obstacle edges of the rows (every row's when None)."""
+        if rows is None or self._shared_tables:
+            return self._edges
+        return self._edges.rows(rows)
+
+    def _nearest(self, points: FloatArray, rows: IntArray | None) -> FloatArray:
+        """(n,) signed distance from each robot's centre (``points``, (n, 2)) to its nearest
+        obstacle [m] (or inf)."""
         if self._polys.shape[1] == 0:
-            return np.full(self.num_envs, math.inf)
-        points = np.stack((x, y), axis=1)
-        distance = padded_signed_distance(points, self._polys, self._mask)
-        return np.min(distance, axis=1)
+            return np.full(len(points), math.inf)
+        distance = edges_signed_distance(points, self._row_edges(rows))
+        return np.minimum.reduce(distance, axis=1)
 
     def _ranges(
-        self, x: FloatArray, y: FloatArray, theta: FloatArray, nearest: FloatArray
+        self, points: FloatArray, theta: FloatArray, nearest: FloatArray, rows: IntArray | None
     ) -> FloatArray:
-        """(N, R) range readings divided by sensor_range: 1 where nothing is within range.
+        """(n, R) range readings divided by sensor_range: 1 where nothing is within range.
 
         Only robots with an obstacle nearer than ``sensor_range`` are ray-cast: along any ray
         the first hit lies at least the centre's distance to the polygon away, so the others
         read ``sensor_range`` exactly (the margin covers rounding in the hit distance).
         """
-        n_rays = len(self._sensor_angles)
+        n, n_rays = len(points), len(self._sensor_angles)
         if self._polys.shape[1] == 0:
-            return np.ones((self.num_envs, n_rays))
-        ranges = np.full((self.num_envs, n_rays), self._sensor_range)
-        near = np.flatnonzero(nearest < self._sensor_range * (1.0 + 1e-9) + 1e-12)
-        if len(near):
+            return np.ones((n, n_rays))
+        near_mask = nearest < self._sensor_range * (1.0 + 1e-9) + 1e-12
+        n_near = np.count_nonzero(near_mask)
+        # sensor_range * (1 / sensor_range), as a far row's reading (not always exactly 1).
+        far = self._sensor_range * self._sensor_scale
+        if n_near == 0:
+            scaled = np.full((n, n_rays), far)
+        else:
+            near: IntArray | slice
+            if n_near == n:
+                near, edge_rows = slice(None), rows
+            else:
+                near = near_mask.nonzero()[0]
+                edge_rows = near if rows is None else rows[near]
             heading = theta[near, None] + self._sensor_angles
-            directions = np.stack((np.cos(heading), np.sin(heading)), axis=-1)
-            origins = np.stack((x[near], y[near]), axis=1)
-            per_row = self._polys.shape[0] > 1
-            ranges[near] = padded_ray_distance(
-                origins,
-                directions,
-                self._polys[near] if per_row else self._polys,
-                self._mask[near] if per_row else self._mask,
-                self._sensor_range,
-            )
-        scaled = ranges * self._sensor_scale
-        if self._fixed:
+            directions = np.empty((*heading.shape, 2))
+            np.cos(heading, out=directions[..., 0])
+            np.sin(heading, out=directions[..., 1])
+            edges = self._row_edges(edge_rows)
+            readings = edges_ray_distance(points[near], directions, edges, self._sensor_range)
+            readings *= self._sensor_scale
+            if n_near == n:
+                scaled = readings
+            else:
+                scaled = np.full((n, n_rays), far)
+                scaled[near] = readings
+        if self._shared_tables:
             return scaled
         # The single env reports exactly 1 without obstacles; max_range / max_range may not be.
-        return np.where(self._has_obstacles[:, None], scaled, 1.0)
+        has_obstacles = self._has_obstacles if rows is None else self._has_obstacles[rows]
+        return np.where(has_obstacles[:, None], scaled, 1.0)
 
-    def _episode_end(
-        self, x: FloatArray, y: FloatArray, collided: BoolArray
-    ) -> tuple[BoolArray, BoolArray]:
+    def _episode_end(self, collided: BoolArray) -> tuple[BoolArray, BoolArray]:
+        x, y = self._current_state()[:2]
         arena = self._arena
-        inside = (arena[:, 0] <= x) & (x <= arena[:, 1]) & (arena[:, 2] <= y) & (y <= arena[:, 3])
+        inside = (arena[0] <= x) & (x <= arena[1]) & (arena[2] <= y) & (y <= arena[3])
         terminated = ~inside
         if self._terminate_on_collision:
             terminated |= collided
@@ -556,56 +715,6 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         if self.max_episode_steps is not None:
             truncated |= self._k >= self.max_episode_steps
         return terminated, truncated
-
-    def _observation(self, lookup: FloatArray, nearest: FloatArray) -> np.ndarray:
-        """(N, D) float32 observations, entry for entry those of ``TrackingEnv._observation``."""
-        x, y, theta, v, omega = self._current_state()
-        n_preview = len(self._lookahead) - 1
-        n_rays = len(self._sensor_angles)
-        # Written straight into float32: the same rounding as the single env's np.array(...).
-        obs = np.empty((self.num_envs, 10 + 2 * n_preview + n_rays), dtype=np.float32)
-        c, s = np.cos(theta), np.sin(theta)
-        dx = lookup[:, :, 0] - x[:, None]  # (N, 1 + n_preview)
-        dy = lookup[:, :, 1] - y[:, None]
-        forward = c[:, None] * dx + s[:, None] * dy
-        left = -s[:, None] * dx + c[:, None] * dy
-        e_theta = lookup[:, 0, 2] - theta
-        obs[:, 0] = forward[:, 0]
-        obs[:, 1] = left[:, 0]
-        obs[:, 2] = np.sin(e_theta)
-        obs[:, 3] = np.cos(e_theta)
-        obs[:, 4] = lookup[:, 0, 3]
-        obs[:, 5] = lookup[:, 0, 4]
-        obs[:, 6] = v
-        obs[:, 7] = omega
-        obs[:, 8:10] = self._action
-        obs[:, 10 : 10 + 2 * n_preview : 2] = forward[:, 1:]
-        obs[:, 11 : 11 + 2 * n_preview : 2] = left[:, 1:]
-        obs[:, 10 + 2 * n_preview :] = self._ranges(x, y, theta, nearest)
-        return obs
-
-    def _info(
-        self,
-        lookup: FloatArray,
-        clearance: FloatArray,
-        collided: BoolArray,
-        distance: FloatArray,
-        present: BoolArray,
-    ) -> dict[str, Any]:
-        x, y, theta, v, omega = self._current_state()
-        info: dict[str, Any] = {
-            "pose": np.stack((x, y, wrap_angle_batch(theta)), axis=1),
-            "reference_pose": np.stack((lookup[:, 0, 0], lookup[:, 0, 1], lookup[:, 0, 5]), axis=1),
-            "time": self._k * self._control_dt,
-            "torque": self._torque.copy(),
-            "velocity": np.stack((v, omega), axis=1),
-            "collided": collided,
-            "clearance": clearance,
-            "tracking_error": distance,
-        }
-        for key in INFO_KEYS:
-            info[f"_{key}"] = present.copy()
-        return info
 
     # -- per-row scenarios -----------------------------------------------------------------
 
@@ -621,21 +730,33 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._write_scenarios(rows, scenarios)
 
     def _write_scenarios(self, rows: IntArray, scenarios: list[Scenario]) -> None:
-        """Copy the scenarios' references and obstacles into the padded per-row tables."""
+        """Store the scenarios: their references and obstacles in the per-row tables."""
+        if self._shared_tables:
+            tasks = [scenario.task(self._arena_margin) for scenario in scenarios]
+            self._write_task_rows(rows, scenarios, tasks)
+            return
         k_max = max(s.reference.num_samples for s in scenarios)
         p_max = max(len(s.obstacles) for s in scenarios)
         v_max = max([len(p) for s in scenarios for p in s.obstacles.polygons] + [3])
-        self._grow(k_max, p_max, v_max)
+        grown = self._grow(k_max, p_max, v_max)
         _, p_cap, v_cap, _ = self._polys.shape
         tasks = []
         for i, scenario in zip(rows, scenarios, strict=True):
-            ref = _reference_table(scenario)
-            self._ref[i, : len(ref)] = ref
-            self._ref[i, len(ref) :] = ref[-1]  # padding repeats the last sample
+            for table, ref in zip(
+                (self._ref_xy, self._ref_now), _reference_tables(scenario), strict=True
+            ):
+                table[i, : len(ref)] = ref
+                table[i, len(ref) :] = ref[-1]  # padding repeats the last sample
             polys, mask = scenario.obstacles.padded(p_cap, v_cap)
             self._polys[i] = polys
             self._mask[i] = mask
             tasks.append(scenario.task(self._arena_margin))
+        if grown:
+            self._edges = padded_edges(self._polys, self._mask)
+        else:
+            new_edges = padded_edges(self._polys[rows], self._mask[rows])
+            for edge_table, part in zip(self._edges, new_edges, strict=True):
+                edge_table[..., rows] = part
         self._write_task_rows(rows, scenarios, tasks)
 
     def _write_task_rows(
@@ -645,7 +766,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             self._tasks[i] = task
             self._scenarios[i] = scenario
             self._last[i] = scenario.reference.num_samples - 1
-            self._arena[i] = task.arena
+            self._arena[:, i] = task.arena
             self._initial_pose[i] = scenario.initial_pose
             self._has_obstacles[i] = len(scenario.obstacles) > 0
             self._amplitude[i] = scenario.disturbance.amplitude
@@ -671,15 +792,21 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             phase=self._phase.copy(),
         )
 
-    def _grow(self, k_max: int, p_max: int, v_max: int) -> None:
-        """Enlarge the per-row tables to hold k_max samples, p_max polygons of v_max vertices."""
-        n, k_cap, _ = self._ref.shape
+    def _grow(self, k_max: int, p_max: int, v_max: int) -> bool:
+        """Enlarge the per-row tables to hold k_max samples, p_max polygons of v_max vertices.
+
+        Returns:
+            Whether the obstacle tables grew (their edges must be computed again).
+        """
+        n, k_cap, _ = self._ref_xy.shape
         if k_max > k_cap:
             k_new = max(k_max, k_cap + k_cap // 4)  # headroom: later draws rarely regrow
-            ref = np.empty((n, k_new, _REF_COLUMNS))
-            ref[:, :k_cap] = self._ref
-            ref[:, k_cap:] = self._ref[:, k_cap - 1 : k_cap]
-            self._ref = ref
+            for name in ("_ref_xy", "_ref_now"):
+                old = getattr(self, name)
+                table = np.empty((n, k_new, old.shape[2]))
+                table[:, :k_cap] = old
+                table[:, k_cap:] = old[:, k_cap - 1 : k_cap]
+                setattr(self, name, table)
             self._update_row_base()
         _, p_cap, v_cap, _ = self._polys.shape
         if p_max > p_cap or v_max > v_cap:
@@ -690,13 +817,54 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             polys[:, :p_cap, v_cap:] = self._polys[:, :, :1]  # padding repeats vertex 0
             mask[:, :p_cap, :v_cap] = self._mask
             self._polys, self._mask = polys, mask
+            return True
+        return False
 
     def _update_row_base(self) -> None:
-        rows, k_cap, _ = self._ref.shape
+        """Each row's offset into the flattened reference tables (None: one shared row)."""
+        rows, k_cap, _ = self._ref_xy.shape
         if rows == 1:
-            self._row_base = np.zeros((self.num_envs, 1), dtype=np.int64)
+            self._row_base = None
         else:
             self._row_base = (np.arange(self.num_envs, dtype=np.int64) * k_cap)[:, None]
+
+
+def _reference_tables(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
+    """The reference as (K, 2) positions (x_r, y_r), looked up for the previews too, and (K, 6)
+    samples (x_r, y_r, theta_r wrapped to [-pi, pi), theta_r, v_r, omega_r)."""
+    ref = scenario.reference.as_array()
+    now = np.concatenate((ref[:, :2], wrap_angle_batch(ref[:, 2])[:, None], ref[:, 2:5]), axis=1)
+    return np.ascontiguousarray(ref[:, :2]), now
+
+
+# (s, -s) for the robot-frame rotation in _evaluate: s * (dy, dx) * (1, -1) = (s dy, -(s dx)).
+_PLUS_MINUS = np.array([1.0, -1.0])
+
+
+def _columns(*columns: FloatArray) -> FloatArray:
+    """The (n,) arrays as the columns of a new (n, len(columns)) array (np.stack costs more)."""
+    out = np.empty((len(columns[0]), len(columns)))
+    for j, column in enumerate(columns):
+        out[:, j] = column
+    return out
+
+
+def _add_masks(info: dict[str, Any], keys: Sequence[str], present: BoolArray) -> None:
+    """SyncVectorEnv's ``_<key>`` masks: which rows have each of ``keys``."""
+    for key in keys:
+        info[f"_{key}"] = present.copy()
+
+
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """NEXT_STEP or SAME_STEP, from the enum or its value; other modes raise ValueError."""
+    supported = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+    for option in supported:
+        if mode is option or mode == option.value:
+            return option
+    raise ValueError(
+        f"autoreset_mode must be one of {[m.value for m in supported]} (AutoresetMode), "
+        f"got {mode!r}"
+    )
 
 
 class RandomTrackingVectorEnv(TrackingVectorEnv):

@@ -248,6 +248,12 @@ def test_options_and_bad_input() -> None:
         make_vec_env("Pendulum-v1", 2, seed=0)
     with pytest.raises(TypeError, match="TrackingVectorEnv"):
         NumpyVecEnv(gym.make_vec("gym_cnc/Lemniscate-v0", num_envs=2, vectorization_mode="sync"))
+    with pytest.raises(ValueError, match="SAME_STEP"):  # SB3 resets within the step
+        NumpyVecEnv(
+            gym.make_vec(
+                "gym_cnc/Lemniscate-v0", num_envs=2, vectorization_mode="vector_entry_point"
+            )
+        )
     assert isinstance(venv.vector_env, TrackingVectorEnv)
 
 

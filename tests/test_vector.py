@@ -33,10 +33,25 @@ BLOCKING_BOX = rectangle((0.75, 0.0), (0.2, 0.1))
 BLOCKED: dict[str, Any] = {"obstacles": [BLOCKING_BOX], "initial_pose": (0.75, -0.25, np.pi / 2)}
 
 
-def make_pair(env_id: str, n: int, **kwargs: Any) -> tuple[gym.vector.VectorEnv, ...]:
+def make_pair(
+    env_id: str, n: int, autoreset_mode: AutoresetMode = AutoresetMode.NEXT_STEP, **kwargs: Any
+) -> tuple[gym.vector.VectorEnv, ...]:
     """Our vector env and Gymnasium's SyncVectorEnv of n single envs, from the same id."""
-    ours = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
-    reference = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kwargs)
+    ours = gym.make_vec(
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=autoreset_mode,
+        **kwargs,
+    )
+    reference = gym.make_vec(
+        env_id,
+        num_envs=n,
+        vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": autoreset_mode},
+        **kwargs,
+    )
+    assert ours.metadata["autoreset_mode"] == reference.metadata["autoreset_mode"]
     return ours, reference
 
 
@@ -51,7 +66,19 @@ def assert_info_equal(ours: dict[str, Any], theirs: dict[str, Any], what: str) -
     assert set(ours) == set(theirs), f"{what}: keys differ by {set(ours) ^ set(theirs)}"
     for key, value in theirs.items():
         mine = ours[key]
+        if isinstance(value, dict):  # SAME_STEP's final_info
+            assert isinstance(mine, dict), f"{what}: info[{key!r}] is {type(mine)}"
+            assert_info_equal(mine, value, f"{what}: info[{key!r}]")
+            continue
         assert isinstance(mine, np.ndarray), f"{what}: info[{key!r}] is {type(mine)}"
+        if value.dtype == object:  # SAME_STEP's final_obs: None or an observation per row
+            assert mine.dtype == object and mine.shape == value.shape, f"{what}: {key!r}"
+            for i, (row, ref) in enumerate(zip(mine, value, strict=True)):
+                if ref is None:
+                    assert row is None, f"{what}: info[{key!r}][{i}]"
+                else:
+                    assert_obs_equal(row, ref, f"{what}: info[{key!r}][{i}]")
+            continue
         assert mine.shape == value.shape and mine.dtype == value.dtype, (
             f"{what}: info[{key!r}] {mine.shape} {mine.dtype} != {value.shape} {value.dtype}"
         )
@@ -64,10 +91,16 @@ def assert_info_equal(ours: dict[str, Any], theirs: dict[str, Any], what: str) -
 
 
 def run_side_by_side(
-    env_id: str, n: int, steps: int, seed: int, action_scale: np.ndarray, **kwargs: Any
+    env_id: str,
+    n: int,
+    steps: int,
+    seed: int,
+    action_scale: np.ndarray,
+    autoreset_mode: AutoresetMode = AutoresetMode.NEXT_STEP,
+    **kwargs: Any,
 ) -> dict[str, int]:
     """Step both vector envs with the same actions; return how often each event happened."""
-    ours, theirs = make_pair(env_id, n, **kwargs)
+    ours, theirs = make_pair(env_id, n, autoreset_mode, **kwargs)
     rng = np.random.default_rng(seed)
     obs, info = ours.reset(seed=seed)
     obs_ref, info_ref = theirs.reset(seed=seed)
@@ -167,6 +200,51 @@ def test_vector_env_equals_single_envs_in_velocity_mode(env_id: str) -> None:
     assert counts["truncated"] >= 4, counts
     assert counts["terminated"] >= 1, counts
     assert counts["reset"] + counts["pending"] == counts["ended"], counts
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("gym_cnc/LemniscateObstacle-v0", {}),
+        ("gym_cnc/RandomTracking-v0", {}),
+        ("gym_cnc/LemniscateObstacle-v0", {"randomize": RANDOMIZE}),
+    ],
+)
+def test_same_step_autoreset_equal_to_single_envs(env_id: str, kwargs: dict[str, Any]) -> None:
+    """AutoresetMode.SAME_STEP: final_obs, final_info and the reset values as SyncVectorEnv's."""
+    counts = run_side_by_side(
+        env_id,
+        len(SCALES),
+        200,
+        seed=4,
+        action_scale=SCALES,
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **kwargs,
+    )
+    assert counts["truncated"] >= 2, counts
+    assert counts["terminated"] >= 4, counts
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("gym_cnc/LemniscateObstacle-v0", {}),
+        ("gym_cnc/RandomTracking-v0", {"randomize": RANDOMIZE}),
+        (
+            "gym_cnc/LemniscateObstacle-v0",
+            {"randomize": RANDOMIZE, "disturbance": DISTURBANCES["torque"]},
+        ),
+    ],
+)
+def test_array_plant_equal_to_single_envs(
+    env_id: str, kwargs: dict[str, Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The plant on (N,) arrays, which more rows than scalar_plant_rows get (the tests above,
+    with few rows, integrate row by row): rows in step at first, apart after the first end."""
+    monkeypatch.setattr(TrackingVectorEnv, "scalar_plant_rows", 0)
+    counts = run_side_by_side(env_id, len(SCALES), 230, seed=3, action_scale=SCALES, **kwargs)
+    assert counts["truncated"] >= 4, counts
+    assert counts["terminated"] >= 4, counts
 
 
 def test_randomized_rows_draw_what_single_envs_draw() -> None:
@@ -370,3 +448,6 @@ def test_bad_constructor_arguments() -> None:
         TrackingVectorEnv(control_dt=-1.0)  # validated by the template single env
     with pytest.raises(ValueError, match="draws 'trajectory'"):
         RandomTrackingVectorEnv(trajectory="square")
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        TrackingVectorEnv(autoreset_mode=AutoresetMode.DISABLED)
+    assert TrackingVectorEnv(autoreset_mode="SameStep").autoreset_mode is AutoresetMode.SAME_STEP

@@ -11,7 +11,8 @@ the same thing:
   values equal to ~1e-12 relative, see :mod:`gym_cnc.vector`), ``"TimeLimit.truncated"``
   (``truncated and not terminated``) and, where an episode ended, ``"terminal_observation"``;
 * SB3's auto-reset: a copy whose episode ends is reset within the same ``step`` and the step
-  returns its reset observation (the vector env's own auto-reset, one step later, never runs);
+  returns its reset observation (the vector env auto-resets in ``AutoresetMode.SAME_STEP``,
+  which evaluates only the reset rows again);
 * the seeds: ``seed(s)`` makes the next ``reset()`` start copy i from seed ``s + i``; resets
   without a seed, and the auto-resets, continue each copy's own generator;
 * the time limit: the id's ``max_episode_steps`` (``gym.make_vec`` passes it, or an
@@ -32,6 +33,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvIndices,
@@ -82,10 +84,12 @@ class NumpyVecEnv(VecEnv):
     ``VecMonitor``'s.
 
     Args:
-        vector_env: the vector env; its rows become the copies.
+        vector_env: the vector env, built with ``autoreset_mode=AutoresetMode.SAME_STEP``;
+            its rows become the copies.
 
     Raises:
         TypeError: ``vector_env`` is not a :class:`TrackingVectorEnv` (nor wraps one).
+        ValueError: it does not auto-reset in ``AutoresetMode.SAME_STEP``.
     """
 
     def __init__(self, vector_env: gym.vector.VectorEnv) -> None:
@@ -93,6 +97,12 @@ class NumpyVecEnv(VecEnv):
         if not isinstance(envs, TrackingVectorEnv):
             raise TypeError(
                 f"vector_env must be a gym_cnc TrackingVectorEnv, got {type(envs).__name__}"
+            )
+        if envs.autoreset_mode is not AutoresetMode.SAME_STEP:
+            raise ValueError(
+                "vector_env must auto-reset within the step, as SB3 does: build it with "
+                "autoreset_mode=AutoresetMode.SAME_STEP (make_vec_env does), got "
+                f"{envs.autoreset_mode}"
             )
         # Before VecEnv.__init__, which asks get_attr("render_mode").
         self.vector_env: TrackingVectorEnv = envs
@@ -120,17 +130,23 @@ class NumpyVecEnv(VecEnv):
         obs, reward, terminated, truncated, info = self.vector_env.step(self._actions)
         self._actions = None
         dones = terminated | truncated
+        # SAME_STEP: the ended rows are reset already; obs and info hold their reset values,
+        # final_obs and final_info their last step's.
+        final_obs = info.pop("final_obs", None)
+        final_info = info.pop("final_info", None)
+        info.pop("_final_obs", None)
+        info.pop("_final_info", None)
         infos = self._row_infos(info)
+        ended = dones.nonzero()[0]
+        if final_info is not None:
+            for i, row in zip(ended, self._row_infos(final_info, ended), strict=True):
+                self.reset_infos[i] = infos[i]
+                infos[i] = row
         for row, time_limit in zip(infos, (truncated & ~terminated).tolist(), strict=True):
             row["TimeLimit.truncated"] = time_limit
-        if dones.any():
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = obs[i].copy()
-            reset_obs, reset_info = self.vector_env.reset(options={"reset_mask": dones})
-            obs[dones] = reset_obs[dones]
-            reset_infos = self._row_infos(reset_info)
-            for i in np.flatnonzero(dones):
-                self.reset_infos[i] = reset_infos[i]
+        if final_obs is not None:
+            for i in ended:
+                infos[i]["terminal_observation"] = final_obs[i]
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
@@ -202,23 +218,28 @@ class NumpyVecEnv(VecEnv):
             raise ValueError("options must not hold 'reset_mask': reset() resets every copy")
         return first or None
 
-    def _row_infos(self, info: dict[str, Any]) -> list[dict[str, Any]]:
-        """The vector env's dict of (N, ...) arrays as N dicts, each with its row's keys.
+    def _row_infos(
+        self, info: dict[str, Any], rows: np.ndarray | None = None
+    ) -> list[dict[str, Any]]:
+        """The vector env's dict of (N, ...) arrays as one dict per row, with the row's keys.
 
         1-D entries become Python scalars (``float``, ``bool``), as a single env reports them;
-        the others (N, k) arrays' rows.
+        the others (N, k) arrays' rows. ``rows``: only these rows' dicts (default: all).
         """
         keys = [key for key in info if not (key.startswith("_") and key[1:] in info)]
-        columns: list[Sequence[Any]] = [
-            info[key].tolist() if info[key].ndim == 1 else list(info[key]) for key in keys
-        ]
-        rows = [dict(zip(keys, values, strict=True)) for values in zip(*columns, strict=True)]
+        values = [info[key] if rows is None else info[key][rows] for key in keys]
+        columns: list[Sequence[Any]] = [v.tolist() if v.ndim == 1 else list(v) for v in values]
+        out = [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
         for key in keys:
             present = info.get(f"_{key}")
-            if present is not None and not present.all():
-                for i in np.flatnonzero(~present):
-                    del rows[i][key]
-        return rows
+            if present is None:
+                continue
+            if rows is not None:
+                present = present[rows]
+            if np.count_nonzero(present) < len(present):  # faster than present.all()
+                for i in (~present).nonzero()[0]:
+                    del out[i][key]
+        return out
 
 
 class PicklableVecMonitor(VecMonitor):
@@ -267,7 +288,11 @@ def make_vec_env(
     if spec.vector_entry_point is None:
         raise ValueError(f"{env_id!r} has no vector_entry_point; use DummyVecEnv for it")
     vector_env = gym.make_vec(
-        env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **(env_kwargs or {})
+        env_id,
+        num_envs=n_envs,
+        vectorization_mode="vector_entry_point",
+        autoreset_mode=AutoresetMode.SAME_STEP,
+        **(env_kwargs or {}),
     )
     venv: VecEnv = NumpyVecEnv(vector_env)
     venv.seed(seed)  # used at the first reset, as SB3's make_vec_env does
