@@ -8,19 +8,24 @@ Prints three tables:
 
 (a) single env steps/s: ``gym.make("gym_cnc/LemniscateObstacle-v0")`` against
     ``gym.make("Pendulum-v1")`` and their ratio (target >= 0.25);
-(b) robot-steps/s of ``TrackingVectorEnv`` (``gym.make_vec(..., "vector_entry_point")``) at
-    1, 64, 1024 and 4096 robots against Gymnasium's ``CartPoleVectorEnv`` at the same sizes
-    (target >= 1 M robot-steps/s at 4096 for LemniscateObstacle-v0);
-(c) a few other ids at 1024 robots;
+(b) robot-steps/s of ``TrackingVectorEnv`` (``gym.make_vec(..., "vector_entry_point")``, in
+    ``action_mode="velocity"``) at 1, 64, 1024 and 4096 robots, driven by a tracking law
+    (:class:`TrackingLaw`), against Gymnasium's ``CartPoleVectorEnv`` at the same sizes
+    (target >= 3 M robot-steps/s at 4096 for LemniscateObstacle-v0), with the mean episode
+    length under that law;
+(c) a few other ids at 1024 robots, under the same law;
 
-then a short cProfile of the 4096-robot vector env: where its time goes.
+then a short cProfile of the 4096-robot vector env under the law: where its time goes.
 
 Each number is the best of ``repeats`` timed runs (``time.perf_counter``) of at least
-``duration`` seconds, stepping with a fixed pre-generated array of uniform random actions and
-resetting single envs when an episode ends (vector envs reset themselves). A vector step counts
-``num_envs`` robot-steps, rows being auto-reset included, as for CartPole. Ratios are taken
-between runs of the same process, so they are the numbers to compare across machines; the
-load average is printed because other processes on the machine slow every run.
+``duration`` seconds. The single envs step with a fixed pre-generated array of uniform random
+actions and are reset when an episode ends; so is ``CartPoleVectorEnv``. Our vector envs step
+with the tracking law's actions on their last observations, so that episodes last as a policy
+that tracks makes them last (random actions end them within a few steps), and reset themselves;
+only the ``step`` calls are timed (the law costs a few vectorised numpy calls). A vector step
+counts ``num_envs`` robot-steps, rows being auto-reset included, as for CartPole. Ratios are
+taken between runs of the same process, so they are the numbers to compare across machines;
+the load average is printed because other processes on the machine slow every run.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ import cProfile
 import dataclasses
 import io
 import json
+import math
 import os
 import platform
 import pstats
@@ -42,6 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 import gym_cnc
+from gym_cnc.env import TrackingEnv
 
 OUR_ID = "gym_cnc/LemniscateObstacle-v0"
 SIZES = (1, 64, 1024, 4096)
@@ -84,55 +91,142 @@ def parse_args(argv: list[str] | None = None) -> Args:
     )
 
 
-def best_rate(run: Callable[[int], int], duration: float, repeats: int) -> float:
-    """Best units/s over ``repeats`` runs of ``run(steps) -> units`` lasting >= duration s."""
+# run(steps) -> (units done, seconds they took)
+Runner = Callable[[int], tuple[int, float]]
+
+
+def best_rate(run: Runner, duration: float, repeats: int) -> float:
+    """Best units/s over ``repeats`` runs of ``run(steps)`` timing >= duration s."""
     steps = 8
     while True:  # calibrate: grow the step count until one run lasts about a tenth of duration
-        start = time.perf_counter()
-        run(steps)
-        if time.perf_counter() - start > 0.1 * duration or steps > 1 << 24:
+        _, seconds = run(steps)
+        if seconds > 0.1 * duration or steps > 1 << 24:
             break
         steps *= 2
-    per_step = (time.perf_counter() - start) / steps
-    steps = max(steps, int(duration / max(per_step, 1e-9)))
+    steps = max(steps, int(duration / max(seconds / steps, 1e-9)))
     best = 0.0
     for _ in range(repeats):
-        start = time.perf_counter()
-        units = run(steps)
-        best = max(best, units / (time.perf_counter() - start))
+        units, seconds = run(steps)
+        best = max(best, units / seconds)
     return best
 
 
-def single_env_runner(env_id: str, seed: int) -> tuple[Callable[[int], int], gym.Env]:
+def single_env_runner(env_id: str, seed: int) -> tuple[Runner, gym.Env]:
     env = gym.make(env_id)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     actions = [env.action_space.sample() for _ in range(1024)]
 
-    def run(steps: int) -> int:
+    def run(steps: int) -> tuple[int, float]:
+        start = time.perf_counter()
         for i in range(steps):
             _, _, terminated, truncated, _ = env.step(actions[i & 1023])
             if terminated or truncated:
                 env.reset()
-        return steps
+        return steps, time.perf_counter() - start
 
     return run, env
 
 
-def vector_env_runner(
-    env_id: str, n: int, seed: int
-) -> tuple[Callable[[int], int], gym.vector.VectorEnv]:
+def random_vector_runner(env_id: str, n: int, seed: int) -> tuple[Runner, gym.vector.VectorEnv]:
+    """A vector env stepped with pre-generated uniform random actions (CartPole)."""
     envs = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
     envs.reset(seed=seed)
     envs.action_space.seed(seed)
     actions = [envs.action_space.sample() for _ in range(16)]
 
-    def run(steps: int) -> int:
+    def run(steps: int) -> tuple[int, float]:
+        start = time.perf_counter()
         for i in range(steps):
             envs.step(actions[i & 15])
-        return steps * n
+        return steps * n, time.perf_counter() - start
 
     return run, envs
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingLaw:
+    """A proportional tracking law on the observation, for ``action_mode="velocity"``.
+
+    v_c = (v_ref + k_x e_x) · min(1, front readings), omega_c = omega_ref + k_y e_y +
+    k_theta sin e_theta, divided by the mode's ``max_speed`` and ``max_turn_rate`` and clipped
+    to [-1, 1]: it follows the reference and slows down before an obstacle in front (the
+    front readings are the range readings within 45° of the heading, 1 when clear), which
+    keeps the robot off the obstacles on the shipped paths. Vectorised over rows.
+
+    Attributes:
+        max_speed, max_turn_rate: the env's velocity-mode scales [m/s, rad/s].
+        front: the observation columns of the front range readings.
+        k_x, k_y, k_theta: gains [1/s, rad/(s·m), rad/s].
+    """
+
+    max_speed: float
+    max_turn_rate: float
+    front: tuple[int, ...]
+    k_x: float = 1.0
+    k_y: float = 3.0
+    k_theta: float = 2.0
+
+    @classmethod
+    def for_env(cls, env: TrackingEnv) -> TrackingLaw:
+        """The law for an env's observation layout (``TrackingEnv`` docstring) and action mode."""
+        angles = np.asarray(env.sensor_angles)
+        first_range = 10 + 2 * len(env.preview_steps)  # the readings come last
+        front = tuple(first_range + int(i) for i in np.flatnonzero(np.abs(angles) <= np.pi / 4))
+        mode = env.action_mode
+        return cls(mode.max_speed, mode.max_turn_rate, front)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """(N, 2) float32 actions for (N, D) observations."""
+        e_x, e_y, sin_e_theta, v_ref, omega_ref = (
+            obs[:, 0],
+            obs[:, 1],
+            obs[:, 2],
+            obs[:, 4],
+            obs[:, 5],
+        )
+        slow = np.minimum(obs[:, self.front].min(axis=1), 1.0) if self.front else 1.0
+        actions = np.empty((len(obs), 2), dtype=np.float32)
+        actions[:, 0] = (v_ref + self.k_x * e_x) * slow / self.max_speed
+        actions[:, 1] = (
+            omega_ref + self.k_y * e_y + self.k_theta * sin_e_theta
+        ) / self.max_turn_rate
+        return np.clip(actions, -1.0, 1.0, out=actions)
+
+
+def tracking_vector_runner(
+    env_id: str, n: int, seed: int, lengths: list[int] | None = None
+) -> tuple[Runner, gym.vector.VectorEnv]:
+    """Our vector env in velocity mode, stepped with :class:`TrackingLaw`'s actions.
+
+    ``lengths``, when given, collects the length [steps] of every episode that ends.
+    """
+    envs = gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", action_mode="velocity"
+    )
+    obs, _ = envs.reset(seed=seed)
+    law = TrackingLaw.for_env(envs.unwrapped.template)  # type: ignore[attr-defined]
+
+    def run(steps: int) -> tuple[int, float]:
+        nonlocal obs
+        seconds = 0.0
+        for _ in range(steps):
+            actions = law(obs)
+            start = time.perf_counter()
+            obs, _, terminated, truncated, _ = envs.step(actions)
+            seconds += time.perf_counter() - start
+            if lengths is not None:
+                done = terminated | truncated
+                if done.any():  # the step index of an ended row is its episode's length
+                    lengths.extend(envs.unwrapped.step_index[done].tolist())  # type: ignore[attr-defined]
+        return steps * n, seconds
+
+    return run, envs
+
+
+def mean_length(lengths: list[int]) -> float:
+    """Mean of the ended episodes' lengths (NaN if none ended)."""
+    return float(np.mean(lengths)) if lengths else math.nan
 
 
 def mean_episode_length(env_id: str, seed: int, episodes: int = 20) -> float:
@@ -152,9 +246,10 @@ def mean_episode_length(env_id: str, seed: int, episodes: int = 20) -> float:
 
 
 def profile_vector(env_id: str, n: int, seed: int, steps: int, top: int = 12) -> dict[str, Any]:
-    """cProfile of ``steps`` vector steps: the functions with the most own time, and own time
-    summed by source file (``<numpy>`` for numpy's C functions and Python wrappers)."""
-    run, envs = vector_env_runner(env_id, n, seed)
+    """cProfile of ``steps`` vector steps under the tracking law (its calls included): the
+    functions with the most own time, and own time summed by source file (``<numpy>`` for
+    numpy's C functions and Python wrappers)."""
+    run, envs = tracking_vector_runner(env_id, n, seed)
     run(5)
     profiler = cProfile.Profile()
     profiler.enable()
@@ -228,30 +323,43 @@ def main(args: Args) -> dict[str, Any]:
         f"{episode:.1f} steps (resets included in the timing)\n"
     )
 
-    # (b) vector envs.
+    # (b) vector envs: ours under the tracking law, CartPole under random actions.
     rows: list[dict[str, Any]] = []
     for n in SIZES:
-        run, envs = vector_env_runner(OUR_ID, n, args.seed)
+        lengths: list[int] = []
+        run, envs = tracking_vector_runner(OUR_ID, n, args.seed, lengths)
         ours = best_rate(run, args.duration, args.repeats)
         envs.close()
-        run, envs = vector_env_runner("CartPole-v1", n, args.seed)
+        run, envs = random_vector_runner("CartPole-v1", n, args.seed)
         cartpole = best_rate(run, args.duration, args.repeats)
         envs.close()
-        rows.append({"num_envs": n, "ours": ours, "cartpole": cartpole, "ratio": ours / cartpole})
+        rows.append(
+            {
+                "num_envs": n,
+                "ours": ours,
+                "cartpole": cartpole,
+                "ratio": ours / cartpole,
+                "mean_episode_length": mean_length(lengths),
+            }
+        )
     results["vector"] = rows
+    results["vector_target"] = 3e6
     print(
-        f"(b) vector envs, make_vec(vector_entry_point), robot-steps/s ({OUR_ID} vs "
-        "CartPoleVectorEnv)"
+        f"(b) vector envs, make_vec(vector_entry_point), robot-steps/s ({OUR_ID}, velocity "
+        "mode, tracking law, vs CartPoleVectorEnv, random actions)"
     )
-    print(f"| {'robots':>6} | {'ours':>12} | {'CartPole':>12} | {'ratio':>6} |")
-    print(f"|{'-' * 8}|{'-' * 14}|{'-' * 14}|{'-' * 8}|")
+    print(f"| {'robots':>6} | {'ours':>12} | {'CartPole':>12} | {'ratio':>6} | {'episode':>7} |")
+    print(f"|{'-' * 8}|{'-' * 14}|{'-' * 14}|{'-' * 8}|{'-' * 9}|")
     for row in rows:
         print(
             f"| {row['num_envs']:6d} | {row['ours']:12.0f} | {row['cartpole']:12.0f} | "
-            f"{row['ratio']:6.3f} |"
+            f"{row['ratio']:6.3f} | {row['mean_episode_length']:7.1f} |"
         )
     at_4096 = rows[-1]["ours"]
-    print(f"at 4096 robots: {at_4096 / 1e6:.2f} M robot-steps/s (target >= 1 M)\n")
+    print(
+        f"at 4096 robots: {at_4096 / 1e6:.2f} M robot-steps/s (target >= 3 M); episode: mean "
+        "length [steps] of the episodes that ended under the law (nan: none did)\n"
+    )
 
     # (c) other ids: no obstacle (no range queries), and drawn scenarios (per-row Python resets).
     others: list[dict[str, Any]] = []
@@ -260,22 +368,31 @@ def main(args: Args) -> dict[str, Any]:
         "gym_cnc/SquareObstacle-v0",
         "gym_cnc/RandomTracking-v0",
     ):
-        run, envs = vector_env_runner(env_id, 1024, args.seed)
+        lengths = []
+        run, envs = tracking_vector_runner(env_id, 1024, args.seed, lengths)
         others.append(
-            {"env": env_id, "num_envs": 1024, "ours": best_rate(run, args.duration, args.repeats)}
+            {
+                "env": env_id,
+                "num_envs": 1024,
+                "ours": best_rate(run, args.duration, args.repeats),
+                "mean_episode_length": mean_length(lengths),
+            }
         )
         envs.close()
     results["other_ids"] = others
-    print("(c) other ids at 1024 robots, robot-steps/s")
+    print("(c) other ids at 1024 robots under the tracking law, robot-steps/s")
     for other in others:
-        print(f"| {other['env']:32} | {other['ours']:12.0f} |")
+        print(
+            f"| {other['env']:32} | {other['ours']:12.0f} | episode "
+            f"{other['mean_episode_length']:6.1f} |"
+        )
     print()
 
     if args.profile:
         steps = 50 if args.quick else 200
         prof = profile_vector(OUR_ID, 4096, args.seed, steps)
         results["profile_4096"] = prof
-        print(f"profile of {OUR_ID} at 4096 robots ({steps} steps), by own time:")
+        print(f"profile of {OUR_ID} at 4096 robots ({steps} steps, tracking law), by own time:")
         print(f"| {'function':58} | {'calls/step':>10} | {'own ms/step':>11} | {'share':>6} |")
         print(f"|{'-' * 60}|{'-' * 12}|{'-' * 13}|{'-' * 8}|")
         for entry in prof["functions"]:

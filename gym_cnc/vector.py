@@ -561,9 +561,10 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             final_obs[i] = row_obs
         final_info: dict[str, Any] = {}
         for key in [key for key in info if not key.startswith("_")]:
-            value = np.zeros_like(info[key])
-            value[rows] = info[key][rows]
-            final_info[key] = value
+            value = info[key]
+            final = np.zeros(value.shape, dtype=value.dtype)
+            np.copyto(final, value, where=done if value.ndim == 1 else done[:, None])
+            final_info[key] = final
             final_info[f"_{key}"] = done.copy()
         self._start_episodes(rows)
         obs[rows], reset_info = self._reset_values(rows)

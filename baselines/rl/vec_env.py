@@ -226,19 +226,24 @@ class NumpyVecEnv(VecEnv):
         1-D entries become Python scalars (``float``, ``bool``), as a single env reports them;
         the others (N, k) arrays' rows. ``rows``: only these rows' dicts (default: all).
         """
-        keys = [key for key in info if not (key.startswith("_") and key[1:] in info)]
-        values = [info[key] if rows is None else info[key][rows] for key in keys]
-        columns: list[Sequence[Any]] = [v.tolist() if v.ndim == 1 else list(v) for v in values]
-        out = [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
-        for key in keys:
-            present = info.get(f"_{key}")
-            if present is None:
+        keys: list[str] = []
+        columns: list[Sequence[Any]] = []
+        absent: list[tuple[str, np.ndarray]] = []  # (key, the rows without it)
+        for key, value in info.items():
+            if key[:1] == "_" and key[1:] in info:
                 continue
+            present = info.get("_" + key)
             if rows is not None:
-                present = present[rows]
-            if np.count_nonzero(present) < len(present):  # faster than present.all()
-                for i in (~present).nonzero()[0]:
-                    del out[i][key]
+                value = value[rows]
+                present = None if present is None else present[rows]
+            keys.append(key)
+            columns.append(value.tolist() if value.ndim == 1 else list(value))
+            if present is not None and np.count_nonzero(present) < len(present):
+                absent.append((key, (~present).nonzero()[0]))
+        out = [dict(zip(keys, row, strict=True)) for row in zip(*columns, strict=True)]
+        for key, missing in absent:
+            for i in missing:
+                del out[i][key]
         return out
 
 
