@@ -260,13 +260,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._amplitude = np.tile(scenario.disturbance.amplitude, (n, 1))  # (rows, 2)
         self._phase = np.full(n, scenario.disturbance.phase)
         self._has_obstacles = np.zeros(n, dtype=bool)
-        # Reference tables (rows, K_max, ...), see _reference_tables; one row when shared.
-        self._ref_xy = np.zeros((n, 2, 2))
-        self._ref_now = np.zeros((n, 2, 6))
+        # Reference tables (columns, rows, K_max), see _reference_tables; one row when shared.
+        self._ref_xy = np.zeros((2, n, 2))
+        self._ref_now = np.zeros((6, n, 2))
         self._polys = np.zeros((n, 0, 3, 2))  # (rows, P_max, V_max, 2), ObstacleMap.padded
         self._mask = np.zeros((n, 0, 3), dtype=bool)
         if self._shared_tables:
-            self._ref_xy, self._ref_now = (t[None] for t in _reference_tables(scenario))
+            self._ref_xy, self._ref_now = (t[:, None] for t in _reference_tables(scenario))
             polys, mask = scenario.obstacles.padded()
             self._polys, self._mask = polys[None], mask[None]
             self._write_task_rows(np.arange(n), [scenario] * n, [template.task] * n)
@@ -603,42 +603,40 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         x, y, theta, v, omega = (column[sel] for column in self._current_state())
         k = self._k[sel]
         n = len(x)
-        # The reference samples at k and at k + preview (clamped to the last).
-        index = np.minimum(k[:, None] + self._lookahead, self._last[sel, None])
+        # The reference samples at k and at k + preview (clamped to the last). Arrays here
+        # put the rows last: numpy is slow on many short inner loops.
+        index = np.minimum(k + self._lookahead[:, None], self._last[sel])  # (1 + n_preview, n)
         if self._row_base is not None:
             index += self._row_base[sel]
-        ref_xy = self._ref_xy.reshape(-1, 2).take(index, axis=0)  # (n, 1 + n_preview, 2)
-        ref_now = self._ref_now.reshape(-1, 6).take(index[:, 0], axis=0)  # (n, 6)
+        ref_xy = self._ref_xy.reshape(2, -1).take(index, axis=1)  # (2, 1 + n_preview, n)
+        ref_now = self._ref_now.reshape(6, -1).take(index[0], axis=1)  # (6, n)
 
         # Reference points in the robot frame, entry for entry TrackingEnv._observation's:
         # (forward, left) = (c dx + s dy, c dy - s dx), products summed in that order.
+        delta = ref_xy - _rows(x, y)[:, None]  # (2, 1 + n_preview, n): dx, dy
+        frame = delta * np.cos(theta)
+        frame += delta[::-1] * (np.sin(theta) * _PLUS_MINUS)
+        e_theta = ref_now[3] - theta
         points = _columns(x, y)
-        delta = ref_xy - points[:, None]  # (n, 1 + n_preview, 2): dx, dy
-        sin_theta = np.sin(theta)[:, None, None]
-        frame = delta * np.cos(theta)[:, None, None]
-        frame += delta[..., ::-1] * (sin_theta * _PLUS_MINUS)
-        e_theta = ref_now[:, 3] - theta
         nearest = self._nearest(points, rows)
 
         # Written straight into float32: the same rounding as the single env's np.array(...).
         n_preview = len(self._lookahead) - 1
         obs = np.empty((n, 10 + 2 * n_preview + len(self._sensor_angles)), dtype=np.float32)
-        obs[:, 0:2] = frame[:, 0]
-        obs[:, 2] = np.sin(e_theta)
-        obs[:, 3] = np.cos(e_theta)
-        obs[:, 4:6] = ref_now[:, 4:6]
-        obs[:, 6] = v
-        obs[:, 7] = omega
-        obs[:, 8:10] = self._action[sel]
-        obs[:, 10 : 10 + 2 * n_preview] = frame[:, 1:].reshape(n, 2 * n_preview)
-        obs[:, 10 + 2 * n_preview :] = self._ranges(points, theta, nearest, rows)
+        columns = [frame[0, 0], frame[1, 0], np.sin(e_theta), np.cos(e_theta)]
+        columns += [ref_now[4], ref_now[5], v, omega, self._action[sel, 0], self._action[sel, 1]]
+        for j in range(n_preview):
+            columns += [frame[0, 1 + j], frame[1, 1 + j]]
+        columns += list(self._ranges(points, theta, nearest, rows))
+        for j, column in enumerate(columns):
+            obs[:, j] = column
 
         clearance = nearest - self._robot.footprint_radius
         collided = clearance <= 0.0
-        distance = np.hypot(delta[:, 0, 0], delta[:, 0, 1])
+        distance = np.hypot(delta[0, 0], delta[1, 0])
         info: dict[str, Any] = {
             "pose": _columns(x, y, wrap_angle_batch(theta)),
-            "reference_pose": ref_now[:, :3].copy(),
+            "reference_pose": _columns(ref_now[0], ref_now[1], ref_now[2]),
             "time": k * self._control_dt,
             "torque": self._torque[sel].copy(),
             "velocity": _columns(v, omega),
@@ -665,7 +663,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     def _ranges(
         self, points: FloatArray, theta: FloatArray, nearest: FloatArray, rows: IntArray | None
     ) -> FloatArray:
-        """(n, R) range readings divided by sensor_range: 1 where nothing is within range.
+        """(R, n) range readings divided by sensor_range: 1 where nothing is within range.
 
         Only robots with an obstacle nearer than ``sensor_range`` are ray-cast: along any ray
         the first hit lies at least the centre's distance to the polygon away, so the others
@@ -673,13 +671,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         """
         n, n_rays = len(points), len(self._sensor_angles)
         if self._polys.shape[1] == 0:
-            return np.ones((n, n_rays))
+            return np.ones((n_rays, n))
         near_mask = nearest < self._sensor_range * (1.0 + 1e-9) + 1e-12
         n_near = np.count_nonzero(near_mask)
         # sensor_range * (1 / sensor_range), as a far row's reading (not always exactly 1).
         far = self._sensor_range * self._sensor_scale
         if n_near == 0:
-            scaled = np.full((n, n_rays), far)
+            scaled = np.full((n_rays, n), far)
         else:
             near: IntArray | slice
             if n_near == n:
@@ -687,23 +685,25 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             else:
                 near = near_mask.nonzero()[0]
                 edge_rows = near if rows is None else rows[near]
-            heading = theta[near, None] + self._sensor_angles
-            directions = np.empty((*heading.shape, 2))
-            np.cos(heading, out=directions[..., 0])
-            np.sin(heading, out=directions[..., 1])
+            heading = self._sensor_angles[:, None] + theta[near]  # (R, n_near)
+            directions = np.empty((2, *heading.shape))
+            np.cos(heading, out=directions[0])
+            np.sin(heading, out=directions[1])
             edges = self._row_edges(edge_rows)
-            readings = edges_ray_distance(points[near], directions, edges, self._sensor_range)
+            readings = edges_ray_distance(
+                points[near], directions.T, edges, self._sensor_range
+            ).T  # (R, n_near)
             readings *= self._sensor_scale
             if n_near == n:
                 scaled = readings
             else:
-                scaled = np.full((n, n_rays), far)
-                scaled[near] = readings
+                scaled = np.full((n_rays, n), far)
+                scaled[:, near] = readings
         if self._shared_tables:
             return scaled
         # The single env reports exactly 1 without obstacles; max_range / max_range may not be.
         has_obstacles = self._has_obstacles if rows is None else self._has_obstacles[rows]
-        return np.where(has_obstacles[:, None], scaled, 1.0)
+        return np.where(has_obstacles, scaled, 1.0)
 
     def _episode_end(self, collided: BoolArray) -> tuple[BoolArray, BoolArray]:
         x, y = self._current_state()[:2]
@@ -746,8 +746,9 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             for table, ref in zip(
                 (self._ref_xy, self._ref_now), _reference_tables(scenario), strict=True
             ):
-                table[i, : len(ref)] = ref
-                table[i, len(ref) :] = ref[-1]  # padding repeats the last sample
+                samples = ref.shape[1]
+                table[:, i, :samples] = ref
+                table[:, i, samples:] = ref[:, -1:]  # padding repeats the last sample
             polys, mask = scenario.obstacles.padded(p_cap, v_cap)
             self._polys[i] = polys
             self._mask[i] = mask
@@ -799,14 +800,14 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         Returns:
             Whether the obstacle tables grew (their edges must be computed again).
         """
-        n, k_cap, _ = self._ref_xy.shape
+        _, n, k_cap = self._ref_xy.shape
         if k_max > k_cap:
             k_new = max(k_max, k_cap + k_cap // 4)  # headroom: later draws rarely regrow
             for name in ("_ref_xy", "_ref_now"):
                 old = getattr(self, name)
-                table = np.empty((n, k_new, old.shape[2]))
-                table[:, :k_cap] = old
-                table[:, k_cap:] = old[:, k_cap - 1 : k_cap]
+                table = np.empty((old.shape[0], n, k_new))
+                table[..., :k_cap] = old
+                table[..., k_cap:] = old[..., k_cap - 1 : k_cap]
                 setattr(self, name, table)
             self._update_row_base()
         _, p_cap, v_cap, _ = self._polys.shape
@@ -823,23 +824,23 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     def _update_row_base(self) -> None:
         """Each row's offset into the flattened reference tables (None: one shared row)."""
-        rows, k_cap, _ = self._ref_xy.shape
+        _, rows, k_cap = self._ref_xy.shape
         if rows == 1:
             self._row_base = None
         else:
-            self._row_base = (np.arange(self.num_envs, dtype=np.int64) * k_cap)[:, None]
+            self._row_base = np.arange(self.num_envs, dtype=np.int64) * k_cap
 
 
 def _reference_tables(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
-    """The reference as (K, 2) positions (x_r, y_r), looked up for the previews too, and (K, 6)
+    """The reference as (2, K) positions (x_r, y_r), looked up for the previews too, and (6, K)
     samples (x_r, y_r, theta_r wrapped to [-pi, pi), theta_r, v_r, omega_r)."""
-    ref = scenario.reference.as_array()
-    now = np.concatenate((ref[:, :2], wrap_angle_batch(ref[:, 2])[:, None], ref[:, 2:5]), axis=1)
-    return np.ascontiguousarray(ref[:, :2]), now
+    ref = scenario.reference.as_array().T
+    now = np.concatenate((ref[:2], wrap_angle_batch(ref[2])[None], ref[2:5]))
+    return np.ascontiguousarray(ref[:2]), now
 
 
 # (s, -s) for the robot-frame rotation in _evaluate: s * (dy, dx) * (1, -1) = (s dy, -(s dx)).
-_PLUS_MINUS = np.array([1.0, -1.0])
+_PLUS_MINUS = np.array([1.0, -1.0])[:, None, None]
 
 
 def _columns(*columns: FloatArray) -> FloatArray:
@@ -847,6 +848,14 @@ def _columns(*columns: FloatArray) -> FloatArray:
     out = np.empty((len(columns[0]), len(columns)))
     for j, column in enumerate(columns):
         out[:, j] = column
+    return out
+
+
+def _rows(*rows: FloatArray) -> FloatArray:
+    """The (n,) arrays as the rows of a new (len(rows), n) array."""
+    out = np.empty((len(rows), len(rows[0])))
+    for i, row in enumerate(rows):
+        out[i] = row
     return out
 
 
