@@ -213,7 +213,7 @@ def segment_intersects_polygon(
 
 # Elements per temporary array of the padded queries: larger batches are cut into chunks of
 # rows, whose temporaries stay in cache (results are per row, so the same either way).
-_CHUNK_ELEMENTS = 8192
+_CHUNK_ELEMENTS = 32768
 _SKIP = np.array([0.0, np.inf])
 
 
@@ -383,7 +383,9 @@ def edges_ray_distance(
     if n_poly == 0:
         return np.full(directions.shape[:2], float(max_range))
     per_row = n_vert * n_poly * directions.shape[1]
-    return _in_chunks(_ray_distance_chunk, per_row, edges, (origins, directions), max_range)
+    # t = num / den divides by zero on parallel edges; t * False is NaN where t is infinite.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _in_chunks(_ray_distance_chunk, per_row, edges, (origins, directions), max_range)
 
 
 def _ray_distance_chunk(
@@ -400,9 +402,8 @@ def _ray_distance_chunk(
     entering = den < 0.0
     # Branch-free selects (np.where is slow on random masks): t * False is 0 or NaN and
     # fmax skips NaN; adding inf to entering edges' (finite) t takes them out of fmin.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = num[:, :, None] / den
-        t_entering = t * entering
+    t = num[:, :, None] / den
+    t_entering = t * entering
     t += _SKIP[entering.view(np.uint8)]
     # Over the vertices in their order, from 0 and inf (the hits' signed zeros depend on it).
     t_enter = np.fmax.reduce(t_entering, axis=0, initial=0.0)
