@@ -260,13 +260,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._amplitude = np.tile(scenario.disturbance.amplitude, (n, 1))  # (rows, 2)
         self._phase = np.full(n, scenario.disturbance.phase)
         self._has_obstacles = np.zeros(n, dtype=bool)
-        # Reference tables (columns, rows, K_max), see _reference_tables; one row when shared.
-        self._ref_xy = np.zeros((2, n, 2))
-        self._ref_now = np.zeros((6, n, 2))
+        # Reference tables (rows, K_max, columns), see _reference_tables; one row when shared.
+        self._ref_xy = np.zeros((n, 2, 2))
+        self._ref_now = np.zeros((n, 2, 6))
         self._polys = np.zeros((n, 0, 3, 2))  # (rows, P_max, V_max, 2), ObstacleMap.padded
         self._mask = np.zeros((n, 0, 3), dtype=bool)
         if self._shared_tables:
-            self._ref_xy, self._ref_now = (t[:, None] for t in _reference_tables(scenario))
+            self._ref_xy, self._ref_now = (t[None] for t in _reference_tables(scenario))
             polys, mask = scenario.obstacles.padded()
             self._polys, self._mask = polys[None], mask[None]
             self._write_task_rows(np.arange(n), [scenario] * n, [template.task] * n)
@@ -608,12 +608,12 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         index = np.minimum(k + self._lookahead[:, None], self._last[sel])  # (1 + n_preview, n)
         if self._row_base is not None:
             index += self._row_base[sel]
-        ref_xy = self._ref_xy.reshape(2, -1).take(index, axis=1)  # (2, 1 + n_preview, n)
-        ref_now = self._ref_now.reshape(6, -1).take(index[0], axis=1)  # (6, n)
+        ref_xy = self._ref_xy.reshape(-1, 2).take(index, axis=0)  # (1 + n_preview, n, 2)
+        ref_now = self._ref_now.reshape(-1, 6).take(index[0], axis=0).T  # (6, n)
 
         # Reference points in the robot frame, entry for entry TrackingEnv._observation's:
         # (forward, left) = (c dx + s dy, c dy - s dx), products summed in that order.
-        delta = ref_xy - _rows(x, y)[:, None]  # (2, 1 + n_preview, n): dx, dy
+        delta = ref_xy.transpose(2, 0, 1) - _rows(x, y)[:, None]  # (2, 1 + n_preview, n)
         frame = delta * np.cos(theta)
         frame += delta[::-1] * (np.sin(theta) * _PLUS_MINUS)
         e_theta = ref_now[3] - theta
@@ -746,9 +746,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             for table, ref in zip(
                 (self._ref_xy, self._ref_now), _reference_tables(scenario), strict=True
             ):
-                samples = ref.shape[1]
-                table[:, i, :samples] = ref
-                table[:, i, samples:] = ref[:, -1:]  # padding repeats the last sample
+                table[i, : len(ref)] = ref
+                table[i, len(ref) :] = ref[-1]  # padding repeats the last sample
             polys, mask = scenario.obstacles.padded(p_cap, v_cap)
             self._polys[i] = polys
             self._mask[i] = mask
@@ -800,14 +799,14 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         Returns:
             Whether the obstacle tables grew (their edges must be computed again).
         """
-        _, n, k_cap = self._ref_xy.shape
+        n, k_cap, _ = self._ref_xy.shape
         if k_max > k_cap:
             k_new = max(k_max, k_cap + k_cap // 4)  # headroom: later draws rarely regrow
             for name in ("_ref_xy", "_ref_now"):
                 old = getattr(self, name)
-                table = np.empty((old.shape[0], n, k_new))
-                table[..., :k_cap] = old
-                table[..., k_cap:] = old[..., k_cap - 1 : k_cap]
+                table = np.empty((n, k_new, old.shape[2]))
+                table[:, :k_cap] = old
+                table[:, k_cap:] = old[:, k_cap - 1 : k_cap]
                 setattr(self, name, table)
             self._update_row_base()
         _, p_cap, v_cap, _ = self._polys.shape
@@ -824,7 +823,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
     def _update_row_base(self) -> None:
         """Each row's offset into the flattened reference tables (None: one shared row)."""
-        _, rows, k_cap = self._ref_xy.shape
+        rows, k_cap, _ = self._ref_xy.shape
         if rows == 1:
             self._row_base = None
         else:
@@ -832,11 +831,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
 
 def _reference_tables(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
-    """The reference as (2, K) positions (x_r, y_r), looked up for the previews too, and (6, K)
+    """The reference as (K, 2) positions (x_r, y_r), looked up for the previews too, and (K, 6)
     samples (x_r, y_r, theta_r wrapped to [-pi, pi), theta_r, v_r, omega_r)."""
-    ref = scenario.reference.as_array().T
-    now = np.concatenate((ref[:2], wrap_angle_batch(ref[2])[None], ref[2:5]))
-    return np.ascontiguousarray(ref[:2]), now
+    ref = scenario.reference.as_array()
+    now = np.concatenate((ref[:, :2], wrap_angle_batch(ref[:, 2])[:, None], ref[:, 2:5]), axis=1)
+    return np.ascontiguousarray(ref[:, :2]), now
 
 
 # (s, -s) for the robot-frame rotation in _evaluate: s * (dy, dx) * (1, -1) = (s dy, -(s dx)).
