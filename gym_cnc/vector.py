@@ -380,9 +380,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
 
         _add_masks(info, INFO_KEYS, np.ones(self.num_envs, dtype=bool))
         stepped = ~resetting
-        if (
-            not any_reset or stepped.any()
-        ):  # as SyncVectorEnv: a key is present when some row has it
+        # As SyncVectorEnv: a key is present when some row has it.
+        if not any_reset or stepped.any():
             for name, term in zip(REWARD_TERMS, terms, strict=True):
                 info[f"reward_{name}"] = term
                 info[f"_reward_{name}"] = stepped.copy()
@@ -491,11 +490,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         state, torque, k = self._current_state(), self._torque, self._k
         if self.num_envs <= self.scalar_plant_rows:
             return self._integrate_rows(state, torque, k)
-        t0: Any = k * self._control_dt
         # Rows at one instant with one disturbance: its terms are the same for every row, so
         # dynamics.step computes them once on the float t0 (the same numbers).
+        t0: Any
         if not self._per_row_disturbance and k[0] == k[-1] and (k == k[0]).all():
             t0 = int(k[0]) * self._control_dt
+        else:
+            t0 = k * self._control_dt
         return dynamics.step(
             state,
             (torque[:, 0], torque[:, 1]),
