@@ -295,9 +295,11 @@ def seed_lines(seeds: Sequence[Row]) -> list[str]:
         target = _target(r["scenario"])
         if r["split"] != "test" or not spec.paper or spec.exact or target is None:
             continue
+        # NaN (no seed completed an episode) comes back from summary.json as None.
         medians = [r[f"{k}_median"] for k in ("mse_x", "mse_y", "mse_theta")]
+        medians = [math.nan if m is None else m for m in medians]
         name, bound = target
-        met = all(m <= b for m, b in zip(medians, bound, strict=True))
+        met = all(m <= b for m, b in zip(medians, bound, strict=True))  # False for NaN
         n = len(r["train_seeds"])
         worst = max((e["episodes"] - e["completed"] for e in r["per_seed"]), default=0)
         body.append(
