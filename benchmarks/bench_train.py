@@ -9,7 +9,9 @@ single envs in SB3's ``DummyVecEnv`` (as ``train.py`` does) and once over the nu
 in :class:`baselines.rl.vec_env.NumpyVecEnv` (``vec_env.make_vec_env``), and on ``Pendulum-v1``
 in a ``DummyVecEnv``, all with exactly the same settings (our shipped hyperparameters for that
 algorithm, the same ``n_envs`` copies, ``Monitor``/``VecMonitor`` + observation
-``VecNormalize``, one torch thread, no evaluation or checkpoints). The three alternate
+``VecNormalize``, one torch thread, no evaluation or checkpoints; our env also gets the
+hyperparameters' ``env_kwargs``, e.g. PPO's velocity action mode, so that its episodes last as
+in training). The three alternate
 ``repeats`` times; it prints the best frames per second of each and their ratios to Pendulum's,
 ``fps(ours) / fps(Pendulum)`` (target for the numpy vector env: at least 0.95). Only the
 network's input width differs (21 observations against 3). Frames are the environment steps
@@ -79,7 +81,16 @@ def frames_per_second(
 ) -> float:
     """Environment steps per second of ``learn`` for at least ``steps`` steps after warm-up."""
     run, algo_kwargs = split(settings)
-    venv = make_vec_env(env_id, run.get("n_envs", 1), seed=0, normalize=run.get("normalize", True))
+    # Our env with our training copies' keywords (PPO's velocity mode, no collision end):
+    # the episodes a real run sees. Pendulum takes none of them.
+    env_kwargs = run.get("env_kwargs") if env_id.startswith("gym_cnc/") else None
+    venv = make_vec_env(
+        env_id,
+        run.get("n_envs", 1),
+        seed=0,
+        normalize=run.get("normalize", True),
+        env_kwargs=env_kwargs,
+    )
     model = algorithm_class(algo)("MlpPolicy", venv, seed=0, device="cpu", **algo_kwargs)
     warmup = int(algo_kwargs.get("learning_starts", 0)) + 1
     model.learn(warmup)
