@@ -33,6 +33,7 @@ from baselines.comparison.jobs import (
     planned_reference,
     policy_options,
     rl_algo,
+    shipped_action_mode,
 )
 from baselines.comparison.scenarios import ComparisonScenario, scenario
 from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
@@ -135,21 +136,19 @@ def _table(mean: dict[str, float], args: Args) -> str:
 
 def _action_mode(args: Args) -> dict[str, Any] | None:
     """The action mode of ``--model``'s or the shipped model's training (None: torques)."""
-    algo = rl_algo(args.policy)
-    if algo is None:
+    if rl_algo(args.policy) is None:
         return None
-    from baselines.rl import policy as rl
-
     if args.model is not None:
+        from baselines.rl import policy as rl
+
         folder = Path(args.model)
-    elif args.scenario is None:
-        trained_on = RANDOM_ENV_ID if args.policy.endswith("-random") else args.env
-        folder = rl.shipped_model_dir(algo, trained_on, args.train_seed)
-    else:
+        if not (folder / rl.METADATA_FILE).is_file():
+            return None  # loading the policy names what is missing
+        return rl.model_action_mode(rl.read_metadata(folder)).to_dict()
+    if args.scenario is not None:
         return action_mode(args.policy, scenario(args.scenario), args.train_seed).to_dict()
-    if not (folder / rl.METADATA_FILE).is_file():
-        return None  # loading the policy names what is missing
-    return rl.model_action_mode(rl.read_metadata(folder)).to_dict()
+    model_id = RANDOM_ENV_ID if args.policy.endswith("-random") else args.env
+    return shipped_action_mode(args.policy, model_id, args.train_seed).to_dict()
 
 
 def _environment(args: Args) -> tuple[gym.Env[Any, Any], ComparisonScenario | None]:

@@ -78,25 +78,31 @@ def missing_models(policy: str, scenarios: tuple[str, ...]) -> list[str]:
     return sorted(e for e in needed if e and not policy_train_seeds(policy, e))
 
 
-def action_mode(
-    policy: str, scenario: ComparisonScenario, train_seed: int | None = None
+def shipped_action_mode(
+    policy: str, model_id: str | None, train_seed: int | None = None
 ) -> ActionMode:
-    """What ``policy``'s actions mean on ``scenario`` (``gym_cnc.actions``).
+    """What the actions of ``policy``'s shipped model trained on ``model_id`` mean.
 
-    Wheel torques for a scripted policy; for an RL model the ``action_mode`` it was trained
-    with (its ``metadata.json``'s ``run.env_kwargs``; torques if it names none).
+    Wheel torques for a scripted policy (``model_id`` None); for an RL model the
+    ``action_mode`` it was trained with (its ``metadata.json``'s ``run.env_kwargs``; torques if
+    it names none, or if no such model is shipped: loading it then names what is missing).
     """
-    model_id = trained_on(policy, scenario)
-    if model_id is None:
+    algo = rl_algo(policy)
+    if model_id is None or algo is None:
         return ActionMode()
     from baselines.rl import policy as rl
 
-    algo = rl_algo(policy)
-    assert algo is not None, policy
     folder = rl.shipped_model_dir(algo, model_id, train_seed)
     if not (folder / rl.METADATA_FILE).is_file():
-        return ActionMode()  # load_policy names the missing model
+        return ActionMode()
     return rl.model_action_mode(rl.read_metadata(folder))
+
+
+def action_mode(
+    policy: str, scenario: ComparisonScenario, train_seed: int | None = None
+) -> ActionMode:
+    """What ``policy``'s actions mean on ``scenario`` (``gym_cnc.actions``)."""
+    return shipped_action_mode(policy, trained_on(policy, scenario), train_seed)
 
 
 def make_env(policy: str, scenario: ComparisonScenario, train_seed: int | None = None) -> Any:
