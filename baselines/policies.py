@@ -5,6 +5,16 @@ The registry maps a name to a factory ``(env, **options) -> policy``; every poli
 
 * ``cognitive``, ``cognitive-literal``, ``backstepping``: the scripted controllers
   (``baselines.cognitive.policy``);
+* ``cognitive-no-identifier``, ``cognitive-no-adaptation``, ``cognitive-no-replan``: ablations
+  of ``cognitive``, each with one of the paper's parts removed and the same law, gains and
+  look-ahead otherwise: the nominal robot model predicts q_m(k+1) instead of the Elman
+  identifier (eqs. 4–6; eq. 22 then uses the model's torque Jacobian); no gain adaptation
+  (eq. 22 off, Δk = 0); no PSO re-planning (eqs. 26–38: it follows the environment's reference,
+  into any obstacle on it);
+* ``nmpc``: nonlinear model-predictive control on the nominal robot, with the obstacles as
+  constraints (``baselines.mpc.nmpc``, CasADi and IPOPT);
+* ``oracle``: the achievable limit, open-loop torques optimised in hindsight for the whole
+  episode with the true robot and disturbance (``baselines.mpc.oracle``); not a controller;
 * ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
   (``baselines/models/<algo>/<EnvName>/seed<k>/``, the default seed unless ``train_seed=k``),
   or the one at ``path=`` (a ``train.py`` run directory), or the shipped one trained on
@@ -26,7 +36,16 @@ import gymnasium as gym
 from baselines.cognitive.policy import BacksteppingPolicy, CognitivePolicy
 from baselines.rl.hyperparams import ALGOS
 
-SCRIPTED: tuple[str, ...] = ("cognitive", "cognitive-literal", "backstepping")
+SCRIPTED: tuple[str, ...] = (
+    "cognitive",
+    "cognitive-literal",
+    "backstepping",
+    "nmpc",
+    "oracle",
+    "cognitive-no-identifier",
+    "cognitive-no-adaptation",
+    "cognitive-no-replan",
+)
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
 PolicyFactory = Callable[..., Any]
@@ -42,9 +61,34 @@ def _cognitive_literal(env: gym.Env[Any, Any], **options: Any) -> CognitivePolic
     return CognitivePolicy(env, **{"law": "literal", **options})
 
 
+def _ablation(removed: str, **settings: bool) -> PolicyFactory:
+    def factory(env: gym.Env[Any, Any], **options: Any) -> CognitivePolicy:
+        fixed = sorted(set(settings) & set(options))
+        if fixed:
+            raise ValueError(f"this ablation fixes {', '.join(fixed)}; do not pass it")
+        return CognitivePolicy(env, **{"law": "corrected", **options, **settings})
+
+    factory.__doc__ = f"``cognitive`` without {removed}."
+    return factory
+
+
 def _backstepping(env: gym.Env[Any, Any], **options: Any) -> BacksteppingPolicy:
     """Eq. 12 with fixed gains on the true pose."""
     return BacksteppingPolicy(env, **options)
+
+
+def _nmpc(env: gym.Env[Any, Any], **options: Any) -> Any:
+    """Nonlinear MPC (``baselines.mpc.nmpc.NMPCPolicy``; options: ``NMPCOptions`` fields)."""
+    from baselines.mpc.nmpc import NMPCPolicy
+
+    return NMPCPolicy(env, options or None)
+
+
+def _oracle(env: gym.Env[Any, Any], **options: Any) -> Any:
+    """The achievable limit (``baselines.mpc.oracle.OraclePolicy``; ``OracleOptions`` fields)."""
+    from baselines.mpc.oracle import OraclePolicy
+
+    return OraclePolicy(env, options or None)
 
 
 def _rl(algo: str, trained_on: str | None = None) -> PolicyFactory:
@@ -63,6 +107,13 @@ POLICIES: dict[str, PolicyFactory] = {
     "cognitive": _cognitive,
     "cognitive-literal": _cognitive_literal,
     "backstepping": _backstepping,
+    "nmpc": _nmpc,
+    "oracle": _oracle,
+    "cognitive-no-identifier": _ablation(
+        "the identifier (the nominal model predicts)", use_identifier=False
+    ),
+    "cognitive-no-adaptation": _ablation("gain adaptation (eq. 22 off)", adapt_gains=False),
+    "cognitive-no-replan": _ablation("PSO re-planning (the env's reference)", replan=False),
     **{algo: _rl(algo) for algo in ALGOS},
     **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }

@@ -35,6 +35,8 @@ INPUTS: dict[str, str] = {
     "cognitive": "observation + task (reference, obstacle vertices, nominal robot)",
     "cognitive-literal": "observation + task (reference, obstacle vertices, nominal robot)",
     "backstepping": "observation + task (reference, nominal robot)",
+    "nmpc": "observation + task (reference, obstacle vertices, nominal robot)",
+    "oracle": "task + the true robot and disturbance, the whole episode in advance (open loop)",
     "rl": "observation only (errors, preview, 5 range rays)",
 }
 

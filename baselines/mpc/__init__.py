@@ -1,0 +1,1 @@
+"""Optimisation references: nonlinear MPC (``nmpc``) and the achievable limit (``oracle``)."""

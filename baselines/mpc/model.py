@@ -1,0 +1,102 @@
+"""The robot and the obstacles as CasADi expressions, for :mod:`baselines.mpc.nmpc` and
+:mod:`baselines.mpc.oracle`.
+
+**One physics.** :func:`period_step` is ``gym_cnc.dynamics.step`` itself, called with
+``xp=casadi``: the torque held over one control period, v, omega and theta in closed form, x and
+y by the same Gauss–Legendre quadrature (eqs. 2–3). A plan made on the true robot and the true
+disturbance therefore replays through the environment to rounding error.
+
+**Obstacles.** A convex polygon is the set {p : n_i · p <= c_i for every edge i} with outward
+unit normals n_i. The largest of the face distances, max_i (n_i · p - c_i), is at most the
+Euclidean distance from p to the polygon (equal beside an edge, smaller beside a corner), so
+keeping it above r keeps the footprint disc of radius r off the polygon. The max is not smooth;
+:func:`face_clearance` takes the log-sum-exp lower bound
+
+    LSE_β(d) - log(m) / β  <=  max_i d_i,     LSE_β(d) = log Σ_i exp(β d_i) / β,
+
+with m edges and sharpness β [1/m], so the smooth constraint is conservative by at most
+log(m) / β (0.023 m for a rectangle at β = 60 / m) on top of the max's own conservatism near
+corners.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from gym_cnc import dynamics
+from gym_cnc.dynamics import Disturbance, Quadrature, RobotParams
+from gym_cnc.geometry import FloatArray
+
+State = tuple[Any, Any, Any, Any, Any]
+
+
+def period_step(
+    state: State,
+    torque: tuple[Any, Any],
+    t0: float,
+    robot: RobotParams,
+    disturbance: Disturbance,
+    quadrature: Quadrature,
+) -> State:
+    """One control period of eqs. 2–3 on CasADi expressions (``gym_cnc.dynamics.step``).
+
+    Args:
+        state: (x, y, theta, v, omega), CasADi expressions or floats.
+        torque: (tau_L, tau_R) [N·m], held over the period.
+        t0: time at the start of the period [s] (the disturbance's argument).
+        robot: the robot's parameters (nominal for a controller, true for the oracle).
+        disturbance: ``Disturbance.off()`` for a controller, the true one for the oracle.
+        quadrature: the period's nodes; its ``dt`` is the control period.
+    """
+    return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)
+
+
+def edge_halfplanes(polygon: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Outward unit normals (m, 2) and offsets (m,) of a convex polygon's edges.
+
+    A point p lies inside the polygon when ``normals @ p <= offsets`` row by row. The vertices
+    may go either way round.
+    """
+    poly = np.asarray(polygon, dtype=np.float64)
+    nxt = np.roll(poly, -1, axis=0)
+    edge = nxt - poly
+    twice_area = float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
+    # Counter-clockwise vertices: the outward normal of edge e is (e_y, -e_x).
+    normals = (
+        np.stack([edge[:, 1], -edge[:, 0]], axis=1) / np.hypot(edge[:, 0], edge[:, 1])[:, None]
+    )
+    if twice_area < 0.0:
+        normals = -normals
+    return normals, np.einsum("ij,ij->i", normals, poly)
+
+
+def face_clearance(
+    x: Any, y: Any, halfplanes: tuple[FloatArray, FloatArray], sharpness: float
+) -> Any:
+    """Smooth lower bound of the distance from (x, y) to one convex polygon [m] (see above).
+
+    Args:
+        x, y: the point, CasADi expressions.
+        halfplanes: from :func:`edge_halfplanes`.
+        sharpness: β of the log-sum-exp [1/m].
+    """
+    normals, offsets = halfplanes
+    faces = [
+        float(n[0]) * x + float(n[1]) * y - float(c) for n, c in zip(normals, offsets, strict=True)
+    ]
+    # Shift by the largest face so that exp() cannot overflow for far-away points.
+    top = faces[0]
+    for face in faces[1:]:
+        top = ca.fmax(top, face)
+    total = sum(ca.exp(sharpness * (face - top)) for face in faces)
+    return top + ca.log(total) / sharpness - math.log(len(faces)) / sharpness
+
+
+def heading_error(theta: Any, theta_ref: Any) -> Any:
+    """theta_ref - theta wrapped to (-π, π] (smooth except at ±π, as eq. 41's wrapped error)."""
+    diff = theta_ref - theta
+    return ca.atan2(ca.sin(diff), ca.cos(diff))

@@ -1,0 +1,255 @@
+"""Nonlinear model-predictive control (``make_policy("nmpc", env)``), the standard strong
+reference for tracking with a known model.
+
+At every control step k the policy measures the state (x, y, theta, v, omega) (the pose rebuilt
+from the observation as for ``cognitive``, ``baselines.cognitive.policy.measured_pose``) and
+solves, with IPOPT through CasADi,
+
+    min over u_0 … u_{N-1} in [-1, 1]²
+        Σ_{j=1..N} w_p |p_j - p_r(k+j)|² + w_θ · 2 (1 - cos(θ_j - θ_r(k+j)))
+      + Σ_{j=0..N-1} w_u |u_j|² + w_Δ |u_j - u_{j-1}|²
+    subject to  s_{j+1} = step(s_j, τ_limit · u_j)          (eqs. 2–3, nominal robot)
+                face_clearance(p_j, obstacle) >= r + inflation   for j = 1 … N, every obstacle
+
+where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x, y)
+and u_{-1} the action applied at the previous step. ``step`` is the environment's own integrator
+(``baselines.mpc.model.period_step``) on the *nominal* robot of ``env.unwrapped.task`` with no
+disturbance: the policy knows what ``cognitive`` knows (the task: reference, obstacle polygons,
+nominal robot) and nothing more. The reference is the environment's, not a re-planned one: the
+obstacle constraints make the detour. Samples past the end of the reference repeat its last.
+The heading cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
+
+Single shooting (the torques are the only unknowns) with exact Hessians; each solve starts from
+the previous solution shifted by one period (and its multipliers). The first action of the
+solution is applied.
+
+**Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
+``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
+(shifted one period per failure) and, once that plan is used up or if there was none, brakes:
+the torques that bring (v, omega) to zero within one period on the nominal robot, clipped to the
+limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import casadi as ca
+import gymnasium as gym
+import numpy as np
+
+from baselines.cognitive.policy import _TaskPolicy, measured_pose
+from baselines.mpc import model
+from gym_cnc import dynamics
+from gym_cnc.actions import ActionMode
+from gym_cnc.scenario import Task
+
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _check_number(name: str, value: Any, low: float, *, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"NMPCOptions.{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value < low or (strict and value == low):
+        bound = ">" if strict else ">="
+        raise ValueError(f"NMPCOptions.{name} must be a finite number {bound} {low}, got {value!r}")
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class NMPCOptions:
+    """Settings of :class:`NMPCPolicy` (defaults chosen on the dev split; docs/controller.md).
+
+    Attributes:
+        horizon: N, control periods predicted (each ``control_dt`` long), >= 1.
+        position_weight: w_p [1/m²].
+        heading_weight: w_θ (on 2 (1 - cos e_θ) ≈ e_θ² [rad²]).
+        effort_weight: w_u on the normalised torques.
+        smoothness_weight: w_Δ on the change of the normalised torques per step.
+        inflation: margin kept between the footprint disc and every obstacle [m], >= 0.
+        sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
+        max_iter: IPOPT's iteration limit per solve, >= 1.
+    """
+
+    horizon: int = 10
+    position_weight: float = 1.0
+    heading_weight: float = 0.1
+    effort_weight: float = 1e-3
+    smoothness_weight: float = 1e-3
+    inflation: float = 0.03
+    sharpness: float = 60.0
+    max_iter: int = 100
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "max_iter"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise ValueError(f"NMPCOptions.{name} must be an integer >= 1, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        for name in (
+            "position_weight",
+            "heading_weight",
+            "effort_weight",
+            "smoothness_weight",
+            "inflation",
+        ):
+            object.__setattr__(self, name, _check_number(name, getattr(self, name), 0.0))
+        object.__setattr__(
+            self, "sharpness", _check_number("sharpness", self.sharpness, 0.0, strict=True)
+        )
+
+
+def ipopt_options(max_iter: int) -> dict[str, Any]:
+    """IPOPT settings shared by the nmpc and the oracle: silent, warm-startable."""
+    return {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": max_iter,
+        "ipopt.warm_start_init_point": "yes",
+    }
+
+
+def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
+    """The normalised torques that stop (v, omega) within one period, clipped (the fallback)."""
+    mode = ActionMode("velocity")
+    _, effort = mode.torques((0.0, 0.0), velocity, task.robot, task.robot, task.control_dt)
+    return np.asarray(effort, dtype=np.float32)
+
+
+class NMPCPolicy(_TaskPolicy):
+    """Nonlinear MPC on the nominal robot with obstacle constraints (see the module docstring).
+
+    Args:
+        env: a ``TrackingEnv`` in the torque action mode (its ``unwrapped.task`` is read at each
+            episode start).
+        options: :class:`NMPCOptions`, or a mapping of its fields.
+    """
+
+    def __init__(
+        self, env: gym.Env[Any, Any], options: NMPCOptions | dict[str, Any] | None = None
+    ) -> None:
+        super().__init__(env)
+        if options is None:
+            options = NMPCOptions()
+        elif isinstance(options, dict):
+            options = NMPCOptions(**options)
+        elif not isinstance(options, NMPCOptions):
+            raise TypeError(f"options must be NMPCOptions or a dict, got {type(options)!r}")
+        self.options = options
+        self.fallbacks = 0
+        self.solve_status: list[str] = []
+        self._solver: Any = None
+        self._solver_key: Any = None
+
+    # -- building ------------------------------------------------------------------------
+
+    def _build(self, task: Task) -> Any:
+        opt = self.options
+        n = opt.horizon
+        robot = task.robot
+        limit = robot.torque_limit
+        quadrature = dynamics.Quadrature.make(task.control_dt)
+        u = ca.SX.sym("u", 2 * n)
+        # Parameters: the measured state (5), the reference poses k+1 … k+N (3 N), u_{-1} (2).
+        p = ca.SX.sym("p", 5 + 3 * n + 2)
+        state: model.State = (p[0], p[1], p[2], p[3], p[4])
+        previous = p[5 + 3 * n : 7 + 3 * n]
+        halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
+        keep_out = robot.footprint_radius + opt.inflation
+        cost: Any = 0.0
+        clearances = []
+        for j in range(n):
+            uj = u[2 * j : 2 * j + 2]
+            state = model.period_step(
+                state,
+                (limit * uj[0], limit * uj[1]),
+                0.0,
+                robot,
+                dynamics.Disturbance.off(),
+                quadrature,
+            )
+            xr, yr, thr = p[5 + 3 * j], p[6 + 3 * j], p[7 + 3 * j]
+            cost += opt.position_weight * ((state[0] - xr) ** 2 + (state[1] - yr) ** 2)
+            cost += opt.heading_weight * 2.0 * (1.0 - ca.cos(state[2] - thr))
+            before = previous if j == 0 else u[2 * j - 2 : 2 * j]
+            cost += opt.effort_weight * ca.sumsqr(uj) + opt.smoothness_weight * ca.sumsqr(
+                uj - before
+            )
+            for planes in halfplanes:
+                clearances.append(
+                    model.face_clearance(state[0], state[1], planes, opt.sharpness) - keep_out
+                )
+        nlp = {"x": u, "p": p, "f": cost, "g": ca.vertcat(*clearances)}
+        return ca.nlpsol("nmpc", "ipopt", nlp, ipopt_options(opt.max_iter))
+
+    def reset(self) -> None:
+        """Read the task, build the solver for its obstacles, clear the warm start."""
+        super().reset()
+        assert self.task is not None
+        task = self.task
+        key = (
+            task.robot,
+            task.control_dt,
+            tuple(poly.tobytes() for poly in task.obstacles.polygons),
+        )
+        if key != self._solver_key:
+            self._solver = self._build(task)
+            self._solver_key = key
+        n = self.options.horizon
+        self._guess = np.zeros(2 * n)
+        self._multipliers: dict[str, Any] = {}
+        self._plan: np.ndarray | None = None  # the last successful plan, shifted per step
+        self._previous = np.zeros(2)
+        self.fallbacks = 0
+        self.solve_status = []
+
+    # -- acting --------------------------------------------------------------------------
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        assert self.task is not None and self.reference is not None
+        ref = self.reference
+        n = self.options.horizon
+        pose = measured_pose(obs, ref, self.k)
+        velocity = (float(obs[6]), float(obs[7]))
+        rows = np.minimum(np.arange(self.k + 1, self.k + 1 + n), ref.num_samples - 1)
+        targets = np.stack([ref.x[rows], ref.y[rows], ref.theta[rows]], axis=1).ravel()
+        params = np.concatenate([pose, velocity, targets, self._previous])
+        n_g = len(self.task.obstacles.polygons) * n
+        solution = self._solver(
+            x0=self._guess,
+            p=params,
+            lbx=-1.0,
+            ubx=1.0,
+            lbg=np.zeros(n_g),
+            ubg=np.full(n_g, np.inf),
+            **self._multipliers,
+        )
+        status = str(self._solver.stats()["return_status"])
+        self.solve_status.append(status)
+        if status in SUCCESS:
+            plan = np.clip(np.asarray(solution["x"], dtype=np.float64).ravel(), -1.0, 1.0)
+            self._plan = plan
+            self._multipliers = {"lam_x0": solution["lam_x"], "lam_g0": solution["lam_g"]}
+            action = plan[:2]
+        else:
+            self.fallbacks += 1
+            self._multipliers = {}
+            if self._plan is not None and len(self._plan) > 2:
+                self._plan = self._plan[2:]
+                action = self._plan[:2]
+            else:
+                self._plan = None
+                action = brake_action(velocity, self.task).astype(np.float64)
+        # Warm start: the plan shifted by one period, its last action repeated.
+        if self._plan is not None:
+            rest = self._plan[2:]
+            last = self._plan[-2:]
+            self._guess = np.concatenate([rest, np.tile(last, n - len(rest) // 2)])
+        else:
+            self._guess = np.zeros(2 * n)
+        self._previous = np.asarray(action, dtype=np.float64)
+        return self._previous.astype(np.float32)

@@ -1,0 +1,216 @@
+"""The achievable limit (``make_policy("oracle", env)``): the best open-loop torques in hindsight.
+
+At the start of each episode the oracle reads what no controller may know: the episode's true
+robot and true disturbance (``env.unwrapped.scenario``, its phase and amplitude included) as
+well as the task, and solves for the whole episode at once, with IPOPT through CasADi,
+
+    min over u_0 … u_{K-1} in [-1, 1]²
+        (1/(K+1)) Σ_{k=0..K} (x_k - x_r(k))² + (y_k - y_r(k))² + wrap(θ_r(k) - θ_k)²
+      + ε Σ_k |u_k|²
+    subject to  s_{k+1} = step(s_k, τ_limit · u_k, t_k)     (eqs. 2–3, true robot and w(t))
+                face_clearance(p_k, obstacle) >= r + margin   for k = 1 … K, every obstacle
+                p_k inside the arena                          for k = 1 … K
+
+with K the episode's steps and s_0 the true initial state: the sum of eq. 41's three MSE
+components, with the same wrap. ``step`` is the environment's own integrator
+(``baselines.mpc.model.period_step``), so the torques replay through the environment to rounding
+error, and ``predict`` returns them one step at a time, open loop. ε (1e-6) only makes the
+optimum unique where the cost is flat.
+
+Multiple shooting: the states s_1 … s_K are unknowns too, tied by the dynamics as equality
+constraints, which keeps a 100-step horizon well conditioned. The initial guess is the reference
+itself (pose, v_r, omega_r, and the nominal inverse-dynamics torques of its accelerations,
+clipped), pushed out of any obstacle it crosses by IPOPT.
+
+It is not a controller: it needs the disturbance's future and the true robot. It is the floor
+a tracking MSE table is read against (a controller's MSE minus the oracle's is what feedback and
+estimation cost). If IPOPT fails, ``OraclePolicy.status`` says so and the policy still replays
+IPOPT's last iterate; the comparison reports the status.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any
+
+import casadi as ca
+import gymnasium as gym
+import numpy as np
+
+from baselines.cognitive.policy import _TaskPolicy
+from baselines.mpc import model
+from baselines.mpc.nmpc import SUCCESS, ipopt_options
+from gym_cnc import dynamics
+from gym_cnc.scenario import Scenario
+
+
+@dataclasses.dataclass(frozen=True)
+class OracleOptions:
+    """Settings of :class:`OraclePolicy`.
+
+    Attributes:
+        margin: gap kept between the footprint disc and every obstacle [m], >= 0.
+        sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
+        regularisation: ε on the squared normalised torques, >= 0.
+        max_iter: IPOPT's iteration limit, >= 1.
+    """
+
+    margin: float = 0.005
+    sharpness: float = 200.0
+    regularisation: float = 1e-6
+    max_iter: int = 1000
+
+    def __post_init__(self) -> None:
+        for name, low, strict in (
+            ("margin", 0.0, False),
+            ("sharpness", 0.0, True),
+            ("regularisation", 0.0, False),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError(f"OracleOptions.{name} must be a number, got {value!r}")
+            if not np.isfinite(value) or value < low or (strict and value == low):
+                raise ValueError(
+                    f"OracleOptions.{name} must be a finite number {'>' if strict else '>='} "
+                    f"{low}, got {value!r}"
+                )
+            object.__setattr__(self, name, float(value))
+        if (
+            isinstance(self.max_iter, bool)
+            or not isinstance(self.max_iter, int)
+            or self.max_iter < 1
+        ):
+            raise ValueError(
+                f"OracleOptions.max_iter must be an integer >= 1, got {self.max_iter!r}"
+            )
+
+
+def _initial_guess(scenario: Scenario, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """(states (steps, 5), actions (steps, 2)) along the reference, for IPOPT's start."""
+    ref = scenario.reference
+    rows = np.minimum(np.arange(1, steps + 1), ref.num_samples - 1)
+    states = np.stack([ref.x[rows], ref.y[rows], ref.theta[rows], ref.v[rows], ref.omega[rows]], 1)
+    dt = scenario.control_dt
+    v = np.concatenate([[0.0], ref.v[rows]])
+    w = np.concatenate([[0.0], ref.omega[rows]])
+    tau_l, tau_r = dynamics.inverse_dynamics(
+        np.diff(v) / dt, np.diff(w) / dt, scenario.nominal_robot
+    )
+    limit = scenario.robot.torque_limit
+    actions = np.clip(np.stack([tau_l, tau_r], axis=1) / limit, -1.0, 1.0)
+    return states, actions
+
+
+class OraclePolicy(_TaskPolicy):
+    """Open-loop torques optimal in hindsight for the episode (see the module docstring).
+
+    Args:
+        env: a ``TrackingEnv`` in the torque action mode; the oracle reads its
+            ``unwrapped.scenario`` (the true robot and disturbance) and ``unwrapped.task``.
+        options: :class:`OracleOptions`, or a mapping of its fields.
+
+    Attributes:
+        status: IPOPT's return status for the current episode.
+        objective: the optimised sum of the three MSE components (ε's term left out).
+        solve_time_s: wall time of the episode's optimisation [s].
+    """
+
+    def __init__(
+        self, env: gym.Env[Any, Any], options: OracleOptions | dict[str, Any] | None = None
+    ) -> None:
+        super().__init__(env)
+        if options is None:
+            options = OracleOptions()
+        elif isinstance(options, dict):
+            options = OracleOptions(**options)
+        elif not isinstance(options, OracleOptions):
+            raise TypeError(f"options must be OracleOptions or a dict, got {type(options)!r}")
+        self.options = options
+        self.status = ""
+        self.objective = float("nan")
+        self.solve_time_s = 0.0
+        self._actions = np.zeros((0, 2))
+
+    def reset(self) -> None:
+        """Read the episode's scenario and solve for its torques."""
+        super().reset()
+        scenario = self.env.unwrapped.scenario  # type: ignore[attr-defined]
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"env.unwrapped.scenario must be a gym_cnc Scenario, got {scenario!r}")
+        panels = int(getattr(self.env.unwrapped, "quadrature_panels", 1))
+        start = time.perf_counter()
+        self._actions = self._solve(scenario, panels)
+        self.solve_time_s = time.perf_counter() - start
+
+    def _solve(self, scenario: Scenario, panels: int) -> np.ndarray:
+        assert self.task is not None
+        opt = self.options
+        ref = scenario.reference
+        steps = ref.num_samples - 1
+        robot = scenario.robot
+        limit = robot.torque_limit
+        dt = scenario.control_dt
+        quadrature = dynamics.Quadrature.make(dt, panels)
+        u = ca.SX.sym("u", steps, 2)
+        s = ca.SX.sym("s", steps, 5)
+        x0, y0, th0 = scenario.initial_pose
+        state: model.State = (x0, y0, th0, 0.0, 0.0)
+        halfplanes = [model.edge_halfplanes(poly) for poly in scenario.obstacles.polygons]
+        keep_out = robot.footprint_radius + opt.margin
+        ax0, ax1, ay0, ay1 = self.task.arena
+        err0 = np.array(ref.pose(0)) - np.array(scenario.initial_pose)
+        cost: Any = err0[0] ** 2 + err0[1] ** 2 + float(np.angle(np.exp(1j * err0[2]))) ** 2
+        defects, clearances, positions = [], [], []
+        for k in range(steps):
+            nxt = model.period_step(
+                state,
+                (limit * u[k, 0], limit * u[k, 1]),
+                k * dt,
+                robot,
+                scenario.disturbance,
+                quadrature,
+            )
+            defects.append(ca.vertcat(*nxt) - s[k, :].T)
+            state = (s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4])
+            cost += (state[0] - ref.x[k + 1]) ** 2 + (state[1] - ref.y[k + 1]) ** 2
+            cost += model.heading_error(state[2], float(ref.theta[k + 1])) ** 2
+            positions.append(ca.vertcat(state[0], state[1]))
+            for planes in halfplanes:
+                clearances.append(
+                    model.face_clearance(state[0], state[1], planes, opt.sharpness) - keep_out
+                )
+        cost = cost / (steps + 1) + opt.regularisation * ca.sumsqr(u)
+        g = ca.vertcat(*defects, *clearances)
+        n_def, n_clear = 5 * steps, len(clearances)
+        variables = ca.vertcat(ca.vec(u), ca.vec(s))
+        solver = ca.nlpsol(
+            "oracle", "ipopt", {"x": variables, "f": cost, "g": g}, ipopt_options(opt.max_iter)
+        )
+        # Bounds: actions in [-1, 1]; positions in the arena; heading and velocities free.
+        inf = np.inf
+        lbu, ubu = -np.ones(2 * steps), np.ones(2 * steps)
+        lbs = np.concatenate([np.full(steps, ax0), np.full(steps, ay0), np.full(3 * steps, -inf)])
+        ubs = np.concatenate([np.full(steps, ax1), np.full(steps, ay1), np.full(3 * steps, inf)])
+        states, actions = _initial_guess(scenario, steps)
+        guess = np.concatenate([actions.ravel(order="F"), states.ravel(order="F")])
+        solution = solver(
+            x0=guess,
+            lbx=np.concatenate([lbu, lbs]),
+            ubx=np.concatenate([ubu, ubs]),
+            lbg=np.zeros(n_def + n_clear),
+            ubg=np.concatenate([np.zeros(n_def), np.full(n_clear, inf)]),
+        )
+        self.status = str(solver.stats()["return_status"])
+        flat = np.asarray(solution["x"], dtype=np.float64).ravel()[: 2 * steps]
+        self.objective = float(solution["f"]) - opt.regularisation * float(np.sum(flat**2))
+        return np.clip(flat.reshape((steps, 2), order="F"), -1.0, 1.0)
+
+    @property
+    def solved(self) -> bool:
+        """Whether IPOPT reported success for the current episode."""
+        return self.status in SUCCESS
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        k = min(self.k, len(self._actions) - 1)
+        return self._actions[k].astype(np.float32)

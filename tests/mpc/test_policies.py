@@ -1,0 +1,156 @@
+"""nmpc and oracle: they run, avoid obstacles, fall back safely, and the oracle is a floor."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import gym_cnc  # noqa: F401  (registers the ids)
+from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
+from baselines.mpc.oracle import OracleOptions, OraclePolicy
+from baselines.policies import make_policy
+from gym_cnc.evaluation import metrics, rollout
+
+
+def _run(name: str, env_id: str, seed: int = 0, **options: Any) -> tuple[dict[str, float], Any]:
+    env = gym.make(env_id)
+    policy = make_policy(name, env, **options)
+    episode = rollout(env, policy, seed=seed)
+    return metrics(episode), policy
+
+
+def _mse_sum(m: dict[str, float]) -> float:
+    return m["mse_x"] + m["mse_y"] + m["mse_theta"]
+
+
+def _completed(m: dict[str, float]) -> bool:
+    return bool(m["truncated"]) and not m["terminated"]
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("horizon", 0),
+        ("horizon", 2.5),
+        ("horizon", True),
+        ("position_weight", -1.0),
+        ("heading_weight", float("nan")),
+        ("inflation", float("inf")),
+        ("sharpness", 0.0),
+        ("effort_weight", "1"),
+        ("max_iter", 0),
+    ],
+)
+def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
+    with pytest.raises((ValueError, TypeError), match=f"NMPCOptions.{field}"):
+        NMPCOptions(**{field: value})
+
+
+@pytest.mark.parametrize(
+    "field, value", [("margin", -0.1), ("sharpness", 0.0), ("max_iter", 0), ("margin", "x")]
+)
+def test_oracle_options_name_the_bad_field(field: str, value: Any) -> None:
+    with pytest.raises((ValueError, TypeError), match=f"OracleOptions.{field}"):
+        OracleOptions(**{field: value})
+
+
+def test_scripted_references_refuse_the_velocity_mode() -> None:
+    env = gym.make("gym_cnc/Square-v0", action_mode="velocity")
+    for name in ("nmpc", "oracle"):
+        with pytest.raises(ValueError, match="action_mode"):
+            make_policy(name, env)
+
+
+def test_nmpc_goes_round_the_obstacle_and_is_deterministic() -> None:
+    first, policy = _run("nmpc", "gym_cnc/SquareObstacle-v0")
+    second, _ = _run("nmpc", "gym_cnc/SquareObstacle-v0")
+    assert _completed(first)
+    assert first["collision_steps"] == 0
+    assert policy.fallbacks == 0
+    # The reference crosses the obstacle; the constraint keeps the inflated footprint off it,
+    # to within the smooth bound's slack and the plant's disturbance.
+    assert first["min_clearance"] > 0.5 * policy.options.inflation
+    for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque"):
+        assert first[key] == second[key]
+
+
+def test_nmpc_tracks_better_than_fixed_gain_backstepping() -> None:
+    nmpc, _ = _run("nmpc", "gym_cnc/Lemniscate-v0")
+    backstepping, _ = _run("backstepping", "gym_cnc/Lemniscate-v0")
+    assert _completed(nmpc)
+    assert _mse_sum(nmpc) < _mse_sum(backstepping)
+
+
+def test_nmpc_falls_back_when_ipopt_fails() -> None:
+    env = gym.make("gym_cnc/Square-v0")
+    policy = NMPCPolicy(env, NMPCOptions(max_iter=1))
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs, episode_start=True)
+    assert policy.solve_status == ["Maximum_Iterations_Exceeded"]
+    assert policy.fallbacks == 1
+    # No plan yet: brake, which at rest is no torque.
+    np.testing.assert_allclose(action, 0.0, atol=1e-12)
+    for _ in range(5):
+        obs, *_ = env.step(action)
+        action, _ = policy.predict(obs)
+        assert np.all(np.abs(action) <= 1.0)
+    assert policy.fallbacks == len(policy.solve_status)
+
+
+def _replayed(env_id: str, seed: int) -> tuple[dict[str, float], OraclePolicy]:
+    env = gym.make(env_id)
+    policy = OraclePolicy(env)
+    return metrics(rollout(env, policy, seed=seed)), policy
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", ["gym_cnc/Lemniscate-v0", "gym_cnc/SquareObstacle-v0"])
+def test_oracle_replays_its_optimum_and_is_a_floor(env_id: str) -> None:
+    oracle, policy = _replayed(env_id, seed=3)
+    assert policy.solved, policy.status
+    assert _completed(oracle) and oracle["collision_steps"] == 0
+    # The environment replays the optimised trajectory: its MSE is the objective.
+    assert _mse_sum(oracle) == pytest.approx(policy.objective, rel=1e-6)
+    env = gym.make(env_id)
+    for name in ("nmpc", "cognitive", "backstepping"):
+        other = metrics(rollout(env, make_policy(name, env), seed=3))
+        assert _mse_sum(oracle) <= _mse_sum(other), name
+
+
+class _Replay:
+    """Replays fixed actions, one per step."""
+
+    def __init__(self, actions: np.ndarray) -> None:
+        self.actions = actions
+        self.k = 0
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = False,
+    ) -> tuple[Any, Any]:
+        if episode_start:
+            self.k = 0
+        action = self.actions[min(self.k, len(self.actions) - 1)]
+        self.k += 1
+        return action.astype(np.float32), state
+
+
+def test_oracle_uses_the_true_disturbance() -> None:
+    """Optimised for a wrong disturbance phase, the torques replay to a worse MSE."""
+    env = gym.make("gym_cnc/Square-v0", disturbance={"amplitude": [0.05, 0.05]})
+    policy = OraclePolicy(env)
+    informed = metrics(rollout(env, policy, seed=0))
+    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    wrong = dataclasses.replace(
+        scenario, disturbance=dataclasses.replace(scenario.disturbance, phase=np.pi)
+    )
+    blind = metrics(rollout(env, _Replay(policy._solve(wrong, 1)), seed=0))
+    assert policy.solved
+    assert _mse_sum(informed) < 0.5 * _mse_sum(blind)
