@@ -18,6 +18,11 @@ Prints three tables, every time also as a ratio to the median wall time of one `
     gives it (the task's reference, obstacles and initial pose, the policy's planner
     settings) on the two obstacle ids, median and max over ``replans`` PSO seeds (one untimed
     call first). Target: median under 200 ms;
+(d) the optimisation references: ``nmpc`` per control step as in (a) (the first call, which
+    builds the solver, left out), targets median under 50 ms and 95th percentile under 250 ms
+    (half the 0.5 s control period); and ``oracle``'s optimisation of a whole episode at reset
+    (``OraclePolicy.solve_time_s``), with IPOPT's status. ``--no-references`` skips them (they
+    need CasADi);
 (c) the off-line identifier training: ``baselines.cognitive.train_identifier.main`` with its
     default arguments (``--quick``: 30 epochs), writing to a temporary file; the fit alone (as
     the script reports it) and the whole call (data, fit, evaluation, save). ``--no-identifier``
@@ -62,6 +67,8 @@ OBSTACLE_IDS = tuple(env_id for env_id in PAPER_ENV_IDS if "Obstacle" in env_id)
 REFERENCE_ID = "Pendulum-v1"
 STEP_TARGET_S = 2e-3
 REPLAN_TARGET_S = 0.2
+NMPC_MEDIAN_TARGET_S = 0.05
+NMPC_P95_TARGET_S = 0.25
 
 
 @dataclasses.dataclass
@@ -72,6 +79,8 @@ class Args:
     """also write the results to this JSON file"""
     identifier: bool = True
     """time the off-line identifier training (table c)"""
+    references: bool = True
+    """time nmpc and oracle (table d)"""
     episodes: int = 5
     """episodes per (controller, env) for the per-step times"""
     replans: int = 10
@@ -95,6 +104,12 @@ def parse_args(argv: list[str] | None = None) -> Args:
         action="store_false",
         help="skip the identifier training time",
     )
+    parser.add_argument(
+        "--no-references",
+        dest="references",
+        action="store_false",
+        help="skip nmpc and oracle (table d)",
+    )
     parser.add_argument("--episodes", type=int, default=None, help="episodes per controller/env")
     parser.add_argument("--replans", type=int, default=None, help="PSO seeds per obstacle env")
     parser.add_argument("--identifier-epochs", type=int, default=None, help="identifier epochs")
@@ -105,6 +120,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         quick=quick,
         json=ns.json,
         identifier=ns.identifier,
+        references=ns.references,
         episodes=ns.episodes if ns.episodes is not None else (1 if quick else 5),
         replans=ns.replans if ns.replans is not None else (3 if quick else 10),
         pendulum_steps=2_000 if quick else 20_000,
@@ -192,6 +208,72 @@ def replan_times(env_id: str, repeats: int, seed: int) -> dict[str, Any]:
         "median_s": float(np.median(times)),
         "max_s": float(np.max(times)),
     }
+
+
+def oracle_times(env_id: str, episodes: int, seed: int) -> dict[str, Any]:
+    """Wall time of the oracle's optimisation of one episode, over ``episodes`` reset seeds."""
+    env = gym.make(env_id)
+    policy = make_policy("oracle", env)
+    times, statuses = [], []
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        policy.reset()
+        times.append(policy.solve_time_s)
+        statuses.append(policy.status)
+    env.close()
+    return {
+        "env": env_id,
+        "episodes": episodes,
+        "solved": sum(s in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for s in statuses),
+        "median_s": float(np.median(times)),
+        "max_s": float(np.max(times)),
+    }
+
+
+def reference_lines(results: dict[str, Any], args: Args, pendulum: float) -> None:
+    """Table (d): nmpc per step, oracle per episode."""
+    rows = []
+    for env_id in PAPER_ENV_IDS:
+        progress(f"timing nmpc on {env_id} ({args.episodes} episodes)")
+        row = controller_step_times("nmpc", env_id, args.episodes, args.seed)
+        row["ratio"] = row["median_s"] / pendulum
+        row["pass"] = row["median_s"] < NMPC_MEDIAN_TARGET_S and row["p95_s"] < NMPC_P95_TARGET_S
+        rows.append(row)
+    results["nmpc"] = rows
+    print(
+        "(d) nmpc policy.predict per control step (the first left out); ratio = median / "
+        f"{REFERENCE_ID} step"
+    )
+    print(
+        f"| {'env':29} | {'steps':>5} | {'median ms':>9} | {'p95 ms':>7} | {'ratio':>6} | "
+        f"{'median < 50 ms, p95 < 250 ms':28} |"
+    )
+    print(f"|{'-' * 31}|{'-' * 7}|{'-' * 11}|{'-' * 9}|{'-' * 8}|{'-' * 30}|")
+    for row in rows:
+        mark = "PASS" if row["pass"] else "FAIL"
+        print(
+            f"| {row['env']:29} | {row['steps']:5d} | {1e3 * row['median_s']:9.2f} | "
+            f"{1e3 * row['p95_s']:7.2f} | {row['ratio']:6.0f} | {mark:28} |"
+        )
+    plans = []
+    for env_id in PAPER_ENV_IDS:
+        progress(f"timing the oracle on {env_id} ({args.episodes} episodes)")
+        plan = oracle_times(env_id, args.episodes, args.seed)
+        plan["ratio"] = plan["median_s"] / pendulum
+        plans.append(plan)
+    results["oracle"] = plans
+    print(f"\n    oracle: one optimisation per episode; ratio = median / {REFERENCE_ID} step")
+    print(
+        f"| {'env':29} | {'episodes':>8} | {'solved':>6} | {'median s':>8} | {'max s':>6} | "
+        f"{'ratio':>7} |"
+    )
+    print(f"|{'-' * 31}|{'-' * 10}|{'-' * 8}|{'-' * 10}|{'-' * 8}|{'-' * 9}|")
+    for plan in plans:
+        print(
+            f"| {plan['env']:29} | {plan['episodes']:8d} | {plan['solved']:6d} | "
+            f"{plan['median_s']:8.2f} | {plan['max_s']:6.2f} | {plan['ratio']:7.0f} |"
+        )
+    print()
 
 
 def identifier_time(epochs: int | None) -> dict[str, Any]:
@@ -290,6 +372,11 @@ def main(args: Args) -> dict[str, Any]:
             f"{plan['ratio']:7.0f} | {mark:15} |"
         )
     print()
+
+    if args.references:
+        reference_lines(results, args, pendulum)
+    else:
+        print("(d) nmpc and oracle: skipped (--no-references)\n")
 
     if args.identifier:
         progress("training the identifier (train_identifier.main)")

@@ -21,7 +21,10 @@ corners.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from typing import Any
 
 import casadi as ca
@@ -34,12 +37,54 @@ from gym_cnc.geometry import FloatArray
 State = tuple[Any, Any, Any, Any, Any]
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class SymbolicDisturbance:
+    """A disturbance whose amplitude and phase are CasADi symbols (parameters of one solver).
+
+    What ``gym_cnc.dynamics.step`` reads of a ``Disturbance``: the mode and frequency stay
+    numbers, fixed when the solver is built; amplitude and phase are set at each solve, so one
+    solver serves every episode of a scenario (their seeds draw only these two).
+    """
+
+    mode: str
+    amplitude: tuple[Any, Any]
+    frequency: float
+    phase: Any
+
+    @property
+    def active(self) -> bool:
+        return self.mode != "none"
+
+
+class SolverCache:
+    """The last few CasADi solvers, by a key of everything their expression graph fixes.
+
+    Building a solver (the expression graph and IPOPT's set-up) costs more than a few solves,
+    and the comparison builds a policy per episode: the solvers are kept per process.
+    """
+
+    def __init__(self, size: int = 8) -> None:
+        self.size = size
+        self._items: OrderedDict[Hashable, Any] = OrderedDict()
+
+    def get(self, key: Hashable, build: Callable[[], Any]) -> Any:
+        """The solver for ``key``, built by ``build()`` if it is not kept."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        solver = build()
+        self._items[key] = solver
+        if len(self._items) > self.size:
+            self._items.popitem(last=False)
+        return solver
+
+
 def period_step(
     state: State,
     torque: tuple[Any, Any],
     t0: float,
     robot: RobotParams,
-    disturbance: Disturbance,
+    disturbance: Disturbance | SymbolicDisturbance,
     quadrature: Quadrature,
 ) -> State:
     """One control period of eqs. 2–3 on CasADi expressions (``gym_cnc.dynamics.step``).
@@ -49,10 +94,16 @@ def period_step(
         torque: (tau_L, tau_R) [N·m], held over the period.
         t0: time at the start of the period [s] (the disturbance's argument).
         robot: the robot's parameters (nominal for a controller, true for the oracle).
-        disturbance: ``Disturbance.off()`` for a controller, the true one for the oracle.
+        disturbance: ``Disturbance.off()`` for a controller; for the oracle the true one, as
+            a :class:`SymbolicDisturbance`.
         quadrature: the period's nodes; its ``dt`` is the control period.
     """
-    return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)
+    return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)  # type: ignore[arg-type]
+
+
+def polygons_key(polygons: Any) -> tuple[bytes, ...]:
+    """A hashable key of obstacle polygons (their float64 vertices' bytes)."""
+    return tuple(np.asarray(p, dtype=np.float64).tobytes() for p in polygons)
 
 
 def edge_halfplanes(polygon: FloatArray) -> tuple[FloatArray, FloatArray]:

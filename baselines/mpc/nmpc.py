@@ -21,7 +21,8 @@ The heading cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
 
 Single shooting (the torques are the only unknowns) with exact Hessians; each solve starts from
 the previous solution shifted by one period (and its multipliers). The first action of the
-solution is applied.
+solution is applied. The solver depends only on the options, the nominal robot, Ts and the
+obstacles, and is kept per process (``baselines.mpc.model.SolverCache``).
 
 **Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
 ``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
@@ -47,6 +48,8 @@ from gym_cnc.actions import ActionMode
 from gym_cnc.scenario import Task
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+# Solvers by (options, nominal robot, Ts, obstacles): the same for every episode of a scenario.
+_SOLVERS = model.SolverCache()
 
 
 def _check_number(name: str, value: Any, low: float, *, strict: bool = False) -> float:
@@ -143,7 +146,6 @@ class NMPCPolicy(_TaskPolicy):
         self.fallbacks = 0
         self.solve_status: list[str] = []
         self._solver: Any = None
-        self._solver_key: Any = None
 
     # -- building ------------------------------------------------------------------------
 
@@ -192,13 +194,12 @@ class NMPCPolicy(_TaskPolicy):
         assert self.task is not None
         task = self.task
         key = (
+            self.options,
             task.robot,
             task.control_dt,
-            tuple(poly.tobytes() for poly in task.obstacles.polygons),
+            model.polygons_key(task.obstacles.polygons),
         )
-        if key != self._solver_key:
-            self._solver = self._build(task)
-            self._solver_key = key
+        self._solver = _SOLVERS.get(key, lambda: self._build(task))
         n = self.options.horizon
         self._guess = np.zeros(2 * n)
         self._multipliers: dict[str, Any] = {}

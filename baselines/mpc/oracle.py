@@ -22,6 +22,11 @@ constraints, which keeps a 100-step horizon well conditioned. The initial guess 
 itself (pose, v_r, omega_r, and the nominal inverse-dynamics torques of its accelerations,
 clipped), pushed out of any obstacle it crosses by IPOPT.
 
+One solver serves every episode of a scenario: the initial pose, the reference and the
+disturbance's amplitude and phase (what an episode seed draws) are its parameters, and solvers
+are kept per process (``baselines.mpc.model.SolverCache``); an episode is the same whatever ran
+before it (tested).
+
 It is not a controller: it needs the disturbance's future and the true robot. It is the floor
 a tracking MSE table is read against (a controller's MSE minus the oracle's is what feedback and
 estimation cost). If IPOPT fails, ``OraclePolicy.status`` says so and the policy still replays
@@ -43,6 +48,9 @@ from baselines.mpc import model
 from baselines.mpc.nmpc import SUCCESS, ipopt_options
 from gym_cnc import dynamics
 from gym_cnc.scenario import Scenario
+
+# Solvers by everything the expression graph fixes (see OraclePolicy._key); per process.
+_SOLVERS = model.SolverCache()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,67 +151,108 @@ class OraclePolicy(_TaskPolicy):
         self._actions = self._solve(scenario, panels)
         self.solve_time_s = time.perf_counter() - start
 
-    def _solve(self, scenario: Scenario, panels: int) -> np.ndarray:
-        assert self.task is not None
+    def _build(self, scenario: Scenario, panels: int) -> Any:
+        """The solver for every episode with this scenario's structure (see :func:`_key`).
+
+        Parameters: the initial pose (3), the reference poses of samples 1 … K (3 K), the
+        disturbance's amplitude (2) and phase (1), and the squared error of sample 0 (1).
+        """
         opt = self.options
-        ref = scenario.reference
-        steps = ref.num_samples - 1
+        steps = scenario.reference.num_samples - 1
         robot = scenario.robot
         limit = robot.torque_limit
         dt = scenario.control_dt
         quadrature = dynamics.Quadrature.make(dt, panels)
         u = ca.SX.sym("u", steps, 2)
         s = ca.SX.sym("s", steps, 5)
-        x0, y0, th0 = scenario.initial_pose
-        state: model.State = (x0, y0, th0, 0.0, 0.0)
+        p = ca.SX.sym("p", 3 + 3 * steps + 4)
+        disturbance = model.SymbolicDisturbance(
+            scenario.disturbance.mode if scenario.disturbance.active else "none",
+            (p[3 + 3 * steps], p[4 + 3 * steps]),
+            scenario.disturbance.frequency,
+            p[5 + 3 * steps],
+        )
+        state: model.State = (p[0], p[1], p[2], 0.0, 0.0)
         halfplanes = [model.edge_halfplanes(poly) for poly in scenario.obstacles.polygons]
         keep_out = robot.footprint_radius + opt.margin
-        ax0, ax1, ay0, ay1 = self.task.arena
-        err0 = np.array(ref.pose(0)) - np.array(scenario.initial_pose)
-        cost: Any = err0[0] ** 2 + err0[1] ** 2 + float(np.angle(np.exp(1j * err0[2]))) ** 2
-        defects, clearances, positions = [], [], []
+        cost: Any = p[6 + 3 * steps]
+        defects, clearances = [], []
         for k in range(steps):
-            nxt = model.period_step(
-                state,
-                (limit * u[k, 0], limit * u[k, 1]),
-                k * dt,
-                robot,
-                scenario.disturbance,
-                quadrature,
-            )
+            torque = (limit * u[k, 0], limit * u[k, 1])
+            nxt = model.period_step(state, torque, k * dt, robot, disturbance, quadrature)
             defects.append(ca.vertcat(*nxt) - s[k, :].T)
             state = (s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4])
-            cost += (state[0] - ref.x[k + 1]) ** 2 + (state[1] - ref.y[k + 1]) ** 2
-            cost += model.heading_error(state[2], float(ref.theta[k + 1])) ** 2
-            positions.append(ca.vertcat(state[0], state[1]))
+            xr, yr, thr = p[3 + 3 * k], p[4 + 3 * k], p[5 + 3 * k]
+            cost += (state[0] - xr) ** 2 + (state[1] - yr) ** 2
+            cost += model.heading_error(state[2], thr) ** 2
             for planes in halfplanes:
                 clearances.append(
                     model.face_clearance(state[0], state[1], planes, opt.sharpness) - keep_out
                 )
         cost = cost / (steps + 1) + opt.regularisation * ca.sumsqr(u)
-        g = ca.vertcat(*defects, *clearances)
-        n_def, n_clear = 5 * steps, len(clearances)
-        variables = ca.vertcat(ca.vec(u), ca.vec(s))
-        solver = ca.nlpsol(
-            "oracle", "ipopt", {"x": variables, "f": cost, "g": g}, ipopt_options(opt.max_iter)
+        nlp = {
+            "x": ca.vertcat(ca.vec(u), ca.vec(s)),
+            "p": p,
+            "f": cost,
+            "g": ca.vertcat(*defects, *clearances),
+        }
+        return ca.nlpsol("oracle", "ipopt", nlp, ipopt_options(opt.max_iter))
+
+    def _key(self, scenario: Scenario, panels: int) -> tuple[Any, ...]:
+        d = scenario.disturbance
+        return (
+            self.options,
+            scenario.reference.num_samples,
+            scenario.robot,
+            scenario.control_dt,
+            panels,
+            d.mode if d.active else "none",
+            d.frequency,
+            model.polygons_key(scenario.obstacles.polygons),
+        )
+
+    def _solve(self, scenario: Scenario, panels: int) -> np.ndarray:
+        assert self.task is not None
+        solver = _SOLVERS.get(self._key(scenario, panels), lambda: self._build(scenario, panels))
+        ref = scenario.reference
+        steps = ref.num_samples - 1
+        d = scenario.disturbance
+        err0 = np.array(ref.pose(0)) - np.array(scenario.initial_pose)
+        err0[2] = (err0[2] + np.pi) % (2.0 * np.pi) - np.pi
+        poses = np.stack([ref.x[1:], ref.y[1:], ref.theta[1:]], axis=1).ravel()
+        params = np.concatenate(
+            [scenario.initial_pose, poses, d.amplitude, [d.phase, float(np.sum(err0**2))]]
         )
         # Bounds: actions in [-1, 1]; positions in the arena; heading and velocities free.
+        ax0, ax1, ay0, ay1 = self.task.arena
         inf = np.inf
-        lbu, ubu = -np.ones(2 * steps), np.ones(2 * steps)
-        lbs = np.concatenate([np.full(steps, ax0), np.full(steps, ay0), np.full(3 * steps, -inf)])
-        ubs = np.concatenate([np.full(steps, ax1), np.full(steps, ay1), np.full(3 * steps, inf)])
+        n_clear = steps * len(scenario.obstacles.polygons)
         states, actions = _initial_guess(scenario, steps)
-        guess = np.concatenate([actions.ravel(order="F"), states.ravel(order="F")])
         solution = solver(
-            x0=guess,
-            lbx=np.concatenate([lbu, lbs]),
-            ubx=np.concatenate([ubu, ubs]),
-            lbg=np.zeros(n_def + n_clear),
-            ubg=np.concatenate([np.zeros(n_def), np.full(n_clear, inf)]),
+            x0=np.concatenate([actions.ravel(order="F"), states.ravel(order="F")]),
+            p=params,
+            lbx=np.concatenate(
+                [
+                    -np.ones(2 * steps),
+                    np.full(steps, ax0),
+                    np.full(steps, ay0),
+                    np.full(3 * steps, -inf),
+                ]
+            ),
+            ubx=np.concatenate(
+                [
+                    np.ones(2 * steps),
+                    np.full(steps, ax1),
+                    np.full(steps, ay1),
+                    np.full(3 * steps, inf),
+                ]
+            ),
+            lbg=np.zeros(5 * steps + n_clear),
+            ubg=np.concatenate([np.zeros(5 * steps), np.full(n_clear, inf)]),
         )
         self.status = str(solver.stats()["return_status"])
         flat = np.asarray(solution["x"], dtype=np.float64).ravel()[: 2 * steps]
-        self.objective = float(solution["f"]) - opt.regularisation * float(np.sum(flat**2))
+        self.objective = float(solution["f"]) - self.options.regularisation * float(np.sum(flat**2))
         return np.clip(flat.reshape((steps, 2), order="F"), -1.0, 1.0)
 
     @property

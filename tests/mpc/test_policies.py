@@ -154,3 +154,18 @@ def test_oracle_uses_the_true_disturbance() -> None:
     blind = metrics(rollout(env, _Replay(policy._solve(wrong, 1)), seed=0))
     assert policy.solved
     assert _mse_sum(informed) < 0.5 * _mse_sum(blind)
+
+
+@pytest.mark.parametrize("name", ["nmpc", "oracle"])
+def test_a_kept_solver_gives_the_episode_a_fresh_one_gives(name: str) -> None:
+    """Solvers are kept per process; what ran before must not change an episode."""
+    from baselines.mpc import nmpc, oracle
+
+    cache = {"nmpc": nmpc._SOLVERS, "oracle": oracle._SOLVERS}[name]
+    cache._items.clear()
+    fresh, _ = _run(name, "gym_cnc/SquareObstacle-v0", seed=2)
+    _run(name, "gym_cnc/SquareObstacle-v0", seed=5)  # the same solver, other parameters
+    kept, _ = _run(name, "gym_cnc/SquareObstacle-v0", seed=2)
+    assert len(cache._items) == 1
+    for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque"):
+        assert fresh[key] == kept[key], key

@@ -1,0 +1,250 @@
+"""``python -m baselines.mpc.tune``: choose ``nmpc``'s defaults on the dev split.
+
+A full grid over the horizon N, the heading weight w_θ and the obstacle inflation
+(``NMPCOptions``); the other fields keep their defaults. Every candidate runs ``NMPCPolicy`` for
+the first ``--episodes`` episode seeds of every dev scenario (``baselines.comparison.scenarios``;
+the tuner refuses any other split). Candidates are ranked as the cognitive tuner ranks them
+(``baselines.cognitive.tune.score``): episodes not completed first, then the mean MSE x + MSE y
+over the completed ones, then their mean MSE θ; ties go to the earlier candidate of the grid.
+
+The chosen candidate's settings are what ``NMPCOptions`` defaults to; the test
+``tests/mpc/test_tune.py`` checks that the shipped record and the defaults agree. Output:
+``baselines/mpc/data/tuning.json`` (every candidate's score and per-scenario breakdown) and the
+Markdown block of ``docs/references.md`` between :data:`DOC_BEGIN` and :data:`DOC_END`. Every
+episode is deterministic, so the same command writes the same files whatever ``--workers``.
+
+Examples::
+
+    python -m baselines.mpc.tune
+    python -m baselines.mpc.tune --episodes 1 --horizon 10 --no-doc --out /tmp/t.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from baselines import files
+from baselines.cognitive.tune import Score, dev_scenarios, score
+from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
+from gym_cnc.evaluation import metrics, rollout
+
+DEFAULT_OUT = "baselines/mpc/data/tuning.json"
+DEFAULT_DOC = "docs/references.md"
+DOC_BEGIN = "<!-- nmpc-tune:begin -->"
+DOC_END = "<!-- nmpc-tune:end -->"
+PROG = "python -m baselines.mpc.tune"
+TUNED = ("horizon", "heading_weight", "inflation")
+KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
+
+
+@dataclasses.dataclass(frozen=True)
+class Args:
+    """Command-line arguments (see ``--help``)."""
+
+    horizon: tuple[int, ...] = (6, 10, 14)
+    heading_weight: tuple[float, ...] = (0.1, 0.5)
+    inflation: tuple[float, ...] = (0.02, 0.04)
+    scenarios: tuple[str, ...] = DEV_SCENARIOS
+    episodes: int = 3
+    workers: int | None = None
+    out: str = DEFAULT_OUT
+    doc: str | None = DEFAULT_DOC
+    progress: bool = True
+
+
+def parse_args(argv: list[str] | None = None) -> Args:
+    """Parse the command line into :class:`Args`."""
+    default = Args()
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--horizon",
+        type=int,
+        nargs="+",
+        default=default.horizon,
+        help="horizons N to try [control periods]",
+    )
+    parser.add_argument(
+        "--heading-weight",
+        type=float,
+        nargs="+",
+        default=default.heading_weight,
+        help="heading weights w_θ to try",
+    )
+    parser.add_argument(
+        "--inflation",
+        type=float,
+        nargs="+",
+        default=default.inflation,
+        help="obstacle inflations to try [m]",
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=default.scenarios,
+        help="dev scenarios (default: every one)",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=default.episodes,
+        help="episodes per scenario (its first episode seeds)",
+    )
+    parser.add_argument("--workers", type=int, help="worker processes (default: os.cpu_count())")
+    parser.add_argument("--out", default=default.out, help="JSON file to write")
+    parser.add_argument("--doc", default=default.doc, help="Markdown file with the markers")
+    parser.add_argument(
+        "--no-doc", dest="doc", action="store_const", const=None, help="leave the doc alone"
+    )
+    parser.add_argument(
+        "--no-progress", dest="progress", action="store_false", help="no progress bar"
+    )
+    ns = vars(parser.parse_args(argv))
+    for name in ("horizon", "heading_weight", "inflation", "scenarios"):
+        ns[name] = tuple(ns[name])
+    return Args(**ns)
+
+
+def candidates(args: Args) -> list[NMPCOptions]:
+    """The grid, in order (horizon slowest); each validated by ``NMPCOptions``."""
+    return [
+        NMPCOptions(horizon=n, heading_weight=w, inflation=i)
+        for n, w, i in itertools.product(args.horizon, args.heading_weight, args.inflation)
+    ]
+
+
+def run_episode(job: tuple[NMPCOptions, str, int]) -> dict[str, Any]:
+    """One episode of one candidate; the metrics kept, the fallbacks and the compute times."""
+    options, scenario, seed = job
+    env = SCENARIOS[scenario].make_env()
+    policy = NMPCPolicy(env, options)
+    episode = rollout(env, policy, seed=seed)
+    env.close()
+    values = metrics(episode)
+    out: dict[str, Any] = {key: float(values[key]) for key in KEPT}
+    out["fallbacks"] = policy.fallbacks
+    out["compute_s"] = [float(t) for t in episode.compute_time]
+    return out
+
+
+def _settings(options: NMPCOptions) -> dict[str, Any]:
+    return {name: getattr(options, name) for name in TUNED}
+
+
+def doc_lines(record: dict[str, Any]) -> list[str]:
+    """The Markdown block: the grid, every candidate's score, the choice."""
+    lines = [
+        f"Generated by `{record['command']}` on {', '.join(record['scenarios'])}, episode seeds"
+        f" {record['seeds_note']}. Ranked by failures, then mean MSE x + y [m²], then mean MSE θ"
+        " [rad²] over the completed episodes.",
+        "",
+        "| rank | horizon N | w_θ | inflation [m] | failures | MSE x + y | MSE θ | fallbacks |"
+        " median compute [ms] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    ranked = sorted(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
+    for rank, c in enumerate(ranked, 1):
+        s = c["settings"]
+        f, xy, th = c["score"]
+        lines.append(
+            f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['inflation']:g} | {f} | "
+            f"{xy:.3g} | {th:.3g} | {c['fallbacks']} | {1e3 * c['median_compute_s']:.0f} |"
+        )
+    chosen = record["chosen"]
+    lines += [
+        "",
+        "Chosen (the `NMPCOptions` defaults): "
+        + ", ".join(f"{k} = {v:g}" for k, v in chosen.items())
+        + ".",
+    ]
+    return lines
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Evaluate the grid, write the record (and the doc block); returns the record."""
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    seeds = dev_scenarios(args.scenarios, args.episodes)
+    doc = Path(args.doc) if args.doc is not None else None
+    if doc is not None:
+        files.marked_block(doc, DOC_BEGIN, DOC_END)  # fail before the episodes, not after
+    grid = candidates(args)
+    jobs = [(c, name, seed) for c in grid for name, ss in seeds.items() for seed in ss]
+    workers = args.workers or os.cpu_count() or 1
+    start = time.perf_counter()
+    bar = tqdm(total=len(jobs), desc="nmpc tuning", disable=not args.progress, file=sys.stderr)
+    if workers == 1:
+        results = []
+        for job in jobs:
+            results.append(run_episode(job))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            results = []
+            for result in pool.map(run_episode, jobs):
+                results.append(result)
+                bar.update()
+    bar.close()
+    records = []
+    for index, options in enumerate(grid):
+        mine = [(job[1], e) for job, e in zip(jobs, results, strict=True) if job[0] is options]
+        episodes = [e for _, e in mine]
+        compute = sorted(t for e in episodes for t in e["compute_s"][1:])
+        records.append(
+            {
+                "index": index,
+                "settings": _settings(options),
+                "score": list(score(episodes)),
+                "fallbacks": sum(e["fallbacks"] for e in episodes),
+                "median_compute_s": compute[len(compute) // 2],
+                "scenarios": {
+                    name: list(score([e for n, e in mine if n == name])) for name in seeds
+                },
+            }
+        )
+    best = min(records, key=lambda c: (Score(*c["score"]), c["index"]))
+    record = {
+        "command": command_line(args),
+        "scenarios": list(seeds),
+        "seeds": {name: list(ss) for name, ss in seeds.items()},
+        "seeds_note": f"the first {args.episodes} of each",
+        "grid": {name: list(getattr(args, name)) for name in TUNED},
+        "candidates": records,
+        "chosen": best["settings"],
+    }
+    files.write_text(args.out, json.dumps(record, indent=2, allow_nan=True) + "\n")
+    if doc is not None:
+        files.replace_block(doc, DOC_BEGIN, DOC_END, doc_lines(record))
+    print("\n".join(doc_lines(record)))
+    print(f"wrote {args.out} in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    return record
+
+
+def command_line(args: Args) -> str:
+    """The command that reproduces ``args``' files."""
+    default = Args()
+    parts = [PROG]
+    for name in ("horizon", "heading_weight", "inflation", "scenarios"):
+        value: Sequence[Any] = getattr(args, name)
+        if tuple(value) != tuple(getattr(default, name)):
+            shown = " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+            parts.append(f"--{name.replace('_', '-')} {shown}")
+    if args.episodes != default.episodes:
+        parts.append(f"--episodes {args.episodes}")
+    return " ".join(parts)
+
+
+if __name__ == "__main__":
+    main(parse_args())
