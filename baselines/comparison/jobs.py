@@ -34,6 +34,9 @@ TIMING_KEYS: tuple[str, ...] = ("median_compute_s",)  # wall clock: not reproduc
 INPUTS: dict[str, str] = {
     "cognitive": "observation + task (reference, obstacle vertices, nominal robot)",
     "cognitive-literal": "observation + task (reference, obstacle vertices, nominal robot)",
+    "cognitive-no-identifier": "observation + task (reference, obstacle vertices, nominal robot)",
+    "cognitive-no-adaptation": "observation + task (reference, obstacle vertices, nominal robot)",
+    "cognitive-no-replan": "observation + task (reference, nominal robot)",
     "backstepping": "observation + task (reference, nominal robot)",
     "nmpc": "observation + task (reference, obstacle vertices, nominal robot)",
     "oracle": "task + the true robot and disturbance, the whole episode in advance (open loop)",

@@ -239,17 +239,23 @@ def _position_mse(row: Row) -> float:
     return float(row["mse_x_mean"] + row["mse_y_mean"])
 
 
+NOT_RANKED: tuple[str, ...] = ("oracle",)
+
+
 def rank(rows: Sequence[Row], policies: Sequence[str]) -> list[Row]:
     """Rank the policies in each scenario of ``rows``, then by their mean rank.
 
     Within a scenario the order is: more episodes completed (as a share), then the smaller mean
-    position MSE (mse_x + mse_y) over them; ties share the best rank (1, 2, 2, 4).
+    position MSE (mse_x + mse_y) over them; ties share the best rank (1, 2, 2, 4). The
+    ``oracle`` (:data:`NOT_RANKED`) is left out: it is the floor, not a controller.
 
     Returns:
         One row per policy: ``policy``, ``mean_rank``, ``clean`` (scenarios where every episode
         completed), ``scenarios`` and ``median_position_mse`` (over the scenarios, inf where none
         completed); best first.
     """
+    policies = [p for p in policies if p not in NOT_RANKED]
+    rows = [r for r in rows if r["policy"] in policies]
     ranks: dict[str, list[int]] = {p: [] for p in policies}
     position: dict[str, list[float]] = {p: [] for p in policies}
     clean: dict[str, int] = dict.fromkeys(policies, 0)
