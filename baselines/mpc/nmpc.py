@@ -28,13 +28,15 @@ obstacles, and is kept per process (``baselines.mpc.model.SolverCache``).
 ``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
 (shifted one period per failure) and, once that plan is used up or if there was none, brakes:
 the torques that bring (v, omega) to zero within one period on the nominal robot, clipped to the
-limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode.
+limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode, and the
+first of an episode raises a ``RuntimeWarning`` (the comparison prints every distinct one).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from typing import Any
 
 import casadi as ca
@@ -237,6 +239,13 @@ class NMPCPolicy(_TaskPolicy):
             self._multipliers = {"lam_x0": solution["lam_x"], "lam_g0": solution["lam_g"]}
             action = plan[:2]
         else:
+            if self.fallbacks == 0:
+                warnings.warn(
+                    f"nmpc: IPOPT returned {status} (first at step {self.k} of this episode); "
+                    "applying the fallback: the last plan's next action, else braking",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
             self.fallbacks += 1
             self._multipliers = {}
             if self._plan is not None and len(self._plan) > 2:

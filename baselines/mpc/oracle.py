@@ -29,14 +29,16 @@ before it (tested).
 
 It is not a controller: it needs the disturbance's future and the true robot. It is the floor
 a tracking MSE table is read against (a controller's MSE minus the oracle's is what feedback and
-estimation cost). If IPOPT fails, ``OraclePolicy.status`` says so and the policy still replays
-IPOPT's last iterate; the comparison reports the status.
+estimation cost). If IPOPT fails, ``OraclePolicy.status`` says so, a ``RuntimeWarning`` is
+raised (the comparison prints every distinct one) and the policy still replays IPOPT's last
+iterate.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from typing import Any
 
 import casadi as ca
@@ -150,6 +152,13 @@ class OraclePolicy(_TaskPolicy):
         start = time.perf_counter()
         self._actions = self._solve(scenario, panels)
         self.solve_time_s = time.perf_counter() - start
+        if not self.solved:
+            warnings.warn(
+                f"oracle: IPOPT returned {self.status}; replaying its last iterate, which is not "
+                "the optimum (its MSE is not the floor)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
     def _build(self, scenario: Scenario, panels: int) -> Any:
         """The solver for every episode with this scenario's structure (see :func:`_key`).

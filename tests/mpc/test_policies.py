@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from typing import Any
 
 import gymnasium as gym
@@ -89,14 +90,17 @@ def test_nmpc_falls_back_when_ipopt_fails() -> None:
     env = gym.make("gym_cnc/Square-v0")
     policy = NMPCPolicy(env, NMPCOptions(max_iter=1))
     obs, _ = env.reset(seed=0)
-    action, _ = policy.predict(obs, episode_start=True)
+    with pytest.warns(RuntimeWarning, match="nmpc: IPOPT returned Maximum_Iterations_Exceeded"):
+        action, _ = policy.predict(obs, episode_start=True)
     assert policy.solve_status == ["Maximum_Iterations_Exceeded"]
     assert policy.fallbacks == 1
     # No plan yet: brake, which at rest is no torque.
     np.testing.assert_allclose(action, 0.0, atol=1e-12)
     for _ in range(5):
         obs, *_ = env.step(action)
-        action, _ = policy.predict(obs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # one warning per episode, not per step
+            action, _ = policy.predict(obs)
         assert np.all(np.abs(action) <= 1.0)
     assert policy.fallbacks == len(policy.solve_status)
 
@@ -169,3 +173,12 @@ def test_a_kept_solver_gives_the_episode_a_fresh_one_gives(name: str) -> None:
     assert len(cache._items) == 1
     for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque"):
         assert fresh[key] == kept[key], key
+
+
+def test_oracle_warns_when_ipopt_fails() -> None:
+    env = gym.make("gym_cnc/Square-v0")
+    policy = OraclePolicy(env, OracleOptions(max_iter=2))
+    obs, _ = env.reset(seed=0)
+    with pytest.warns(RuntimeWarning, match="oracle: IPOPT returned Maximum_Iterations_Exceeded"):
+        policy.predict(obs, episode_start=True)
+    assert not policy.solved
