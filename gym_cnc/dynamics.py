@@ -46,19 +46,17 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from gym_cnc.validation import is_real, real_number, string_hint
+
 DisturbanceMode = Literal["velocity", "torque", "none"]
 DISTURBANCE_MODES: tuple[str, ...] = ("velocity", "torque", "none")
+MAX_QUADRATURE_PANELS = 1000  # Quadrature.make's limit: 6000 nodes a step is already very slow
 
 
 def _require_positive(owner: str, name: str, value: float) -> float:
-    # numbers.Real also admits numpy scalars (np.float32, np.int64 are not float/int
-    # subclasses and used to be rejected, e.g. RobotParams().scaled(np.float32(1.1))); bool is
-    # not a physical quantity.
-    if isinstance(value, bool) or not (
-        isinstance(value, numbers.Real) and math.isfinite(value) and value > 0
-    ):
-        raise ValueError(f"{owner}.{name} must be a finite number > 0, got {value!r}")
-    return float(value)
+    # Numpy scalars are numbers too (np.float32, np.int64 used to be rejected, e.g. by
+    # RobotParams().scaled(np.float32(1.1))); a bool or a string is not a physical quantity.
+    return real_number(f"{owner}.{name}", value, "> 0")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -95,6 +93,22 @@ class RobotParams:
             value = _require_positive("RobotParams", field.name, getattr(self, field.name))
             # Store plain floats: numpy scalars in the state slow the float hot path.
             object.__setattr__(self, field.name, value)
+        # Each field finite and > 0 is not enough: M r can overflow or underflow (a mass of
+        # 1e-300 gave infinite accelerations, hence infinite observations).
+        for gain, fields in (
+            ("linear_gain", "1 / (mass · wheel_radius)"),
+            ("angular_gain", "wheel_base / (2 · inertia · wheel_radius)"),
+        ):
+            try:
+                value = getattr(self, gain)
+            except ZeroDivisionError:  # M r or I r underflowed to 0
+                value = math.inf
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"RobotParams: {fields} = {value!r} must be finite and > 0 (mass={self.mass}, "
+                    f"inertia={self.inertia}, wheel_base={self.wheel_base}, "
+                    f"wheel_radius={self.wheel_radius})"
+                )
 
     @property
     def linear_gain(self) -> float:
@@ -134,29 +148,30 @@ class Disturbance:
                 f"Disturbance.mode must be one of {DISTURBANCE_MODES}, got {self.mode!r}"
             )
         try:
-            amplitude = tuple(float(a) for a in self.amplitude)
-        except (TypeError, ValueError) as error:
+            items = tuple(self.amplitude)
+        except TypeError as error:
             raise TypeError(
                 f"Disturbance.amplitude must be two numbers, got {self.amplitude!r}"
             ) from error
+        # A bool or a string is not an amplitude (float("0.01") and float(True) used to be).
+        strings = [a for a in items if not is_real(a)]
+        if strings:
+            raise TypeError(
+                f"Disturbance.amplitude must be two numbers, got {self.amplitude!r}"
+                f"{string_hint(strings[0])}"
+            )
+        amplitude = tuple(float(a) for a in items)
         if len(amplitude) != 2 or not all(math.isfinite(a) for a in amplitude):
             raise ValueError(
                 f"Disturbance.amplitude must be two finite numbers, got {self.amplitude!r}"
             )
         object.__setattr__(self, "amplitude", amplitude)
-        # numbers.Real: numpy scalars are valid frequencies too (see _require_positive).
-        if isinstance(self.frequency, bool) or not (
-            isinstance(self.frequency, numbers.Real) and math.isfinite(self.frequency)
-        ):
-            raise ValueError(
-                f"Disturbance.frequency must be a finite number [rad/s], got {self.frequency!r}"
-            )
-        object.__setattr__(self, "frequency", float(self.frequency))
-        if isinstance(self.phase, bool) or not (
-            isinstance(self.phase, numbers.Real) and math.isfinite(self.phase)
-        ):
-            raise ValueError(f"Disturbance.phase must be a finite number [rad], got {self.phase!r}")
-        object.__setattr__(self, "phase", float(self.phase))
+        # Numpy scalars are valid frequencies and phases too (see _require_positive).
+        frequency = real_number("Disturbance.frequency", self.frequency, unit=" [rad/s]")
+        object.__setattr__(self, "frequency", frequency)
+        object.__setattr__(
+            self, "phase", real_number("Disturbance.phase", self.phase, unit=" [rad]")
+        )
 
     @classmethod
     def off(cls) -> Disturbance:
@@ -239,10 +254,23 @@ class Quadrature:
 
     @classmethod
     def make(cls, dt: float, panels: int = 1, nodes: int = 6) -> Quadrature:
-        """Composite Gauss–Legendre rule with ``panels`` sub-intervals of ``nodes`` nodes."""
+        """Composite Gauss–Legendre rule with ``panels`` sub-intervals of ``nodes`` nodes.
+
+        Raises:
+            ValueError: ``dt`` not a finite number > 0, or ``panels`` and ``nodes`` not integers
+                in [1, :data:`MAX_QUADRATURE_PANELS`] (a float such as 1.7 is not truncated).
+        """
         _require_positive("Quadrature", "dt", dt)
-        if panels < 1 or nodes < 1:
-            raise ValueError(f"panels and nodes must be >= 1, got {panels} and {nodes}")
+        if not all(
+            isinstance(n, numbers.Integral)
+            and not isinstance(n, (bool, np.bool_))
+            and 1 <= n <= MAX_QUADRATURE_PANELS
+            for n in (panels, nodes)
+        ):
+            raise ValueError(
+                f"panels and nodes must be integers in [1, {MAX_QUADRATURE_PANELS}], "
+                f"got {panels!r} and {nodes!r}"
+            )
         unit, unit_w = np.polynomial.legendre.leggauss(nodes)
         h = dt / panels
         # float(): leggauss returns numpy scalars, which leaked into the float (xp=math) state

@@ -17,6 +17,7 @@ from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.randomization import EpisodeRandomization, parse_randomization
 from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
 from gym_cnc.scenario import Scenario, Task, build_scenario, load_scenario_file
+from gym_cnc.validation import flag, integer, is_real, real_number
 
 DEFAULT_SENSOR_ANGLES: tuple[float, ...] = (
     -math.pi / 2,
@@ -37,6 +38,10 @@ INFO_KEYS: tuple[str, ...] = (
     "tracking_error",
 )  # every reset's and step's info; steps add reward_<term>
 _UNSET: Any = object()  # "not given": the scenario file's value, else the default
+# The largest observation bound (TrackingEnv.observation_bound) the parameters may imply: beyond
+# it (a speed above that of light in m/s) they are a mistake, such as a mass of 1e-300 kg, and
+# the float32 observations would overflow to inf not far beyond.
+MAX_OBSERVATION_BOUND = 1e9
 
 
 def observation_names(
@@ -95,7 +100,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Action space
 
     ``Box(-1, 1, (2,), float32)``. Values outside [-1, 1] are clipped; NaN or infinite values
-    raise ``ValueError``. What the two entries mean is the ``action_mode``
+    raise ``ValueError``, and so does anything but two real numbers (a string, bytes, a set,
+    complex or bool values, another shape). What the two entries mean is the ``action_mode``
     (``gym_cnc.actions``):
 
     | mode             | index 0                          | index 1                              |
@@ -164,7 +170,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     * ``terminated``: the footprint touches an obstacle (when ``terminate_on_collision``), or
       the robot leaves the arena (the reference's bounding box grown by ``arena_margin``).
     * ``truncated``: the last reference sample is reached (K - 1 steps: 100 for the paper's
-      lemniscate, 64 for its square).
+      lemniscate, 64 for its square). Stepping on from there raises ``RuntimeError``: call
+      ``reset()``.
 
     ## Info (on reset and on every step)
 
@@ -205,6 +212,14 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     * ``terminate_on_collision`` (True), ``arena_margin`` (1.0 m), ``reward_weights``,
       ``sensor_angles``, ``sensor_range`` (1.0 m), ``preview_steps``, ``quadrature_panels`` (1),
       ``render_mode`` (``"rgb_array"`` or ``"human"``).
+
+    Every argument is checked: a number must be a finite real number (not a bool, not a string,
+    not even one that spells a number), a flag a bool, a count an integer, and a value of the
+    wrong kind raises ``ValueError`` or ``TypeError`` naming it. So are parameters that imply an
+    observation bound above ``MAX_OBSERVATION_BOUND`` (1e9), an episode of more than
+    ``gym_cnc.trajectories.MAX_EPISODE_STEPS`` steps, more obstacles than
+    ``gym_cnc.obstacles.MAX_OBSTACLES`` or a scenario file above
+    ``gym_cnc.scenario.MAX_SCENARIO_FILE_BYTES``.
 
     ## Version history
 
@@ -277,22 +292,21 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        if not (isinstance(arena_margin, (int, float)) and arena_margin > 0):
-            raise ValueError(f"arena_margin must be a number > 0 [m], got {arena_margin!r}")
-        if not (isinstance(sensor_range, (int, float)) and sensor_range > 0):
-            raise ValueError(f"sensor_range must be a number > 0 [m], got {sensor_range!r}")
-        steps = tuple(int(k) for k in preview_steps)
-        if any(k < 1 for k in steps):
-            raise ValueError(f"preview_steps must be integers >= 1, got {tuple(preview_steps)}")
-        if isinstance(reward_weights, Mapping):
-            reward_weights = RewardWeights(**reward_weights)
-        self.reward_weights = reward_weights or RewardWeights()
-        self.terminate_on_collision = bool(terminate_on_collision)
-        self.arena_margin = float(arena_margin)
-        self.sensor_angles = tuple(float(a) for a in sensor_angles)
-        self.sensor_range = float(sensor_range)
-        self.preview_steps = steps
-        self.quadrature_panels = int(quadrature_panels)
+        self.arena_margin = real_number("arena_margin", arena_margin, "> 0", " [m]")
+        self.sensor_range = real_number("sensor_range", sensor_range, "> 0", " [m]")
+        # The readings are divided by the range: inf gave NaN, 5e-324 an infinite scale.
+        if not math.isfinite(1.0 / self.sensor_range):
+            raise ValueError(f"sensor_range must be >= 1e-300 [m], got {sensor_range!r}")
+        self.sensor_angles = _finite_sequence("sensor_angles", sensor_angles, " [rad]")
+        self.preview_steps = tuple(
+            integer(f"preview_steps[{i}]", k, 1)
+            for i, k in enumerate(_sequence("preview_steps", preview_steps))
+        )
+        self.quadrature_panels = integer(
+            "quadrature_panels", quadrature_panels, 1, dynamics.MAX_QUADRATURE_PANELS
+        )
+        self.terminate_on_collision = flag("terminate_on_collision", terminate_on_collision)
+        self.reward_weights = _reward_weights(reward_weights)
         self.render_mode = render_mode
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
@@ -301,6 +315,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = observation_space(
             self.preview_steps, len(self.sensor_angles), self.observation_bound()
         )
+        self._check_servo()
         self._reset_state()
 
     # -- the episode's task ----------------------------------------------------------------
@@ -330,13 +345,20 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         """A finite bound on the unnormalised observation entries.
 
         The largest of: the arena's diagonal plus the distance the robot can cover in one
-        period at its top speed (positions); the speed and turn rate reachable from rest at full
-        torque over the episode (velocities); ten times the reference's peak v_r and omega_r.
+        period at its top speed plus a velocity disturbance (positions); the speed and turn
+        rate reachable from rest at full torque, plus a torque disturbance, over the episode
+        (velocities); ten times the reference's peak v_r and omega_r. The disturbance counts
+        at the largest amplitude ``randomize`` can draw.
 
         Args:
             duration: episode length to assume [s]; default this scenario's.
             extent: arena diagonal to assume [m]; default this scenario's, plus twice the
                 reach of ``randomize``'s start offset.
+
+        Raises:
+            ValueError: the bound exceeds :data:`MAX_OBSERVATION_BOUND`, or the disturbance's
+                sine argument overflows within the episode; the message names the parameters
+                behind it.
         """
         ref = self.scenario.reference
         robot = self.scenario.robot
@@ -346,13 +368,54 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             x0, x1, y0, y1 = self.task.arena
             # A drawn start can grow the arena (it holds the start) by up to the offset's reach.
             extent = math.hypot(x1 - x0, y1 - y0) + 2.0 * self.randomization.start_reach
-        top_speed = 2.0 * robot.torque_limit * robot.linear_gain * duration
-        top_turn = 2.0 * robot.torque_limit * robot.angular_gain * duration
-        reference_peak = 10.0 * float(max(np.abs(ref.v).max(), np.abs(ref.omega).max(), 1.0))
-        bound = max(
-            extent + top_speed * self.scenario.control_dt, top_speed, top_turn, reference_peak
+        disturbance = self.scenario.disturbance
+        if not math.isfinite(disturbance.frequency * (duration + self.scenario.control_dt)):
+            raise ValueError(
+                f"disturbance.frequency {disturbance.frequency} rad/s times the episode's "
+                f"{duration} s overflows; use a smaller frequency"
+            )
+        a1, a2 = (
+            abs(a) * self.randomization.disturbance_scale[1] if disturbance.active else 0.0
+            for a in disturbance.amplitude
         )
+        # With the torque held at the limit on both wheels; a torque disturbance adds to it.
+        torque = 2.0 * robot.torque_limit + (a1 + a2 if disturbance.mode == "torque" else 0.0)
+        top_speed = torque * robot.linear_gain * duration
+        top_turn = torque * robot.angular_gain * duration
+        # A velocity disturbance moves the pose by up to a1 [m/s] more (not the velocities).
+        travel = top_speed + (a1 if disturbance.mode == "velocity" else 0.0)
+        reference_peak = 10.0 * float(max(np.abs(ref.v).max(), np.abs(ref.omega).max(), 1.0))
+        terms = {
+            "positions: the arena's diagonal plus one control period at top speed [m] "
+            "(trajectory, obstacles, initial_pose, arena_margin, randomize, control_dt, robot, "
+            "disturbance)": extent + travel * self.scenario.control_dt,
+            "the speed reachable at full torque over the episode [m/s] (robot.torque_limit, "
+            "robot.mass, robot.wheel_radius, disturbance, trajectory duration)": top_speed,
+            "the turn rate reachable at full torque over the episode [rad/s] "
+            "(robot.torque_limit, robot.inertia, robot.wheel_base, robot.wheel_radius, "
+            "disturbance, trajectory duration)": top_turn,
+            "ten times the reference's peak v_r, omega_r (trajectory, control_dt)": reference_peak,
+        }
+        what, bound = max(terms.items(), key=lambda item: item[1])
+        if not bound <= MAX_OBSERVATION_BOUND:  # also NaN
+            raise ValueError(
+                f"these parameters let observation entries reach {bound:.3g}, above "
+                f"MAX_OBSERVATION_BOUND = {MAX_OBSERVATION_BOUND:.0e}: {what}"
+            )
         return float(np.ceil(bound))
+
+    def _check_servo(self) -> None:
+        """Refuse a velocity-mode servo whose gains divide by zero (``gym_cnc.actions``)."""
+        if self.action_mode.name != "velocity":
+            return
+        nominal = self.scenario.nominal_robot
+        for gain in (nominal.linear_gain, nominal.angular_gain):
+            if not math.isfinite(1.0 / (self.scenario.control_dt * gain)):
+                raise ValueError(
+                    f"action_mode 'velocity': control_dt {self.scenario.control_dt} s times the "
+                    f"nominal_robot's gains (1 / (M r), L / (2 I r)) underflows; the servo "
+                    "cannot be designed for these parameters"
+                )
 
     def _set_scenario(self, scenario: Scenario) -> None:
         self.scenario = scenario
@@ -393,6 +456,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._k >= self._last:
+            raise RuntimeError(
+                f"the episode has ended: step {self._k} reached the reference's last sample "
+                "(truncated); call reset() before step()"
+            )
         self._action = self._clip_action(action)
         previous = self._effort
         self._torque, self._effort = self.action_mode.torques(
@@ -463,14 +531,17 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- pieces of the pipeline ------------------------------------------------------------
 
     def _clip_action(self, action: Any) -> tuple[float, float]:
-        try:
-            a_left, a_right = action
-            a_left, a_right = float(a_left), float(a_right)
-        except (TypeError, ValueError) as error:
+        # One asarray and a dtype kind: unpacking with float() read "01" as (0, 1), bytes as
+        # their codes, a set in its order and a complex number as its real part.
+        a = np.asarray(action)
+        if a.shape != (2,) or a.dtype.kind not in "fiu":
             labels = ", ".join(self.action_mode.labels)
             raise ValueError(
-                f"action must be two numbers ({labels}, each in [-1, 1]), got {action!r}"
-            ) from error
+                f"action must be two numbers ({labels}, each in [-1, 1]): real numbers of shape "
+                f"(2,), got {action!r}"
+            )
+        a_left, a_right = a.tolist()
+        a_left, a_right = float(a_left), float(a_right)
         if not (math.isfinite(a_left) and math.isfinite(a_right)):
             raise ValueError(f"action must be finite, got {action!r}")
         return min(max(a_left, -1.0), 1.0), min(max(a_right, -1.0), 1.0)
@@ -547,3 +618,39 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step_index(self) -> int:
         """k, the index of the current reference sample."""
         return self._k
+
+
+def _sequence(name: str, value: Any) -> list[Any]:
+    """The items of a list, tuple or 1-D array (a string or a mapping is refused)."""
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        return value.tolist()
+    if not isinstance(value, (list, tuple)):
+        raise TypeError(f"{name} must be a list of numbers, got {value!r}")
+    return list(value)
+
+
+def _finite_sequence(name: str, value: Any, unit: str) -> tuple[float, ...]:
+    """Finite real numbers: a NaN sensor angle read 0.0 everywhere, an infinite one failed."""
+    items = _sequence(name, value)
+    return tuple(real_number(f"{name}[{i}]", v, unit=unit) for i, v in enumerate(items))
+
+
+def _reward_weights(value: RewardWeights | Mapping[str, Any] | None) -> RewardWeights:
+    """The weights from themselves, a mapping of their fields or None (the defaults)."""
+    if value is None:
+        return RewardWeights()
+    if isinstance(value, Mapping):
+        bad = [key for key, item in value.items() if not is_real(item)]
+        if bad:  # RewardWeights checks the ranges, but a bool is an int to it
+            raise ValueError(f"reward_weights.{bad[0]} must be a number, got {value[bad[0]]!r}")
+        value = RewardWeights(**value)
+    if not isinstance(value, RewardWeights):
+        raise TypeError(
+            f"reward_weights must be a RewardWeights, a mapping of its fields or None, "
+            f"got {value!r}"
+        )
+    # Each term is at most its weight in size (rewards.py), so a finite sum keeps r finite.
+    total = sum(abs(getattr(value, f)) for f in ("position", "heading", "effort", "smoothness"))
+    if not math.isfinite(total + value.collision):
+        raise ValueError(f"reward_weights must sum to a finite number, got {value!r}")
+    return value

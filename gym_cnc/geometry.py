@@ -17,6 +17,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gym_cnc.validation import real_array
+
 FloatArray = NDArray[np.float64]
 
 
@@ -75,10 +77,7 @@ def as_convex_polygon(vertices: ArrayLike, name: str = "vertices") -> FloatArray
             repeated or collinear vertices, or is not convex.
         TypeError: if the vertices are not numbers.
     """
-    try:
-        poly = np.array(vertices, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise TypeError(f"{name} must be an (N, 2) array of numbers, got {vertices!r}") from error
+    poly = real_array(name, vertices, "an (N, 2) array of numbers")
     if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
         raise ValueError(
             f"{name} must be an (N, 2) array with N >= 3 vertices, got shape {poly.shape}"

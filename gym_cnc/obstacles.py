@@ -12,6 +12,9 @@ angles to its heading, each returning the distance to the first obstacle along i
 
 :class:`ObstacleMap` keeps the edges as plain floats for the single environment's hot path and as
 padded arrays (:meth:`ObstacleMap.padded`) for the vector environment.
+
+A map holds at most :data:`MAX_OBSTACLES` polygons of :data:`MAX_OBSTACLE_VERTICES` vertices in
+all: every step of the single env loops over every edge in Python.
 """
 
 from __future__ import annotations
@@ -23,6 +26,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gym_cnc.geometry import FloatArray, as_convex_polygon, signed_distance_batch
+
+MAX_OBSTACLES = 1000
+MAX_OBSTACLE_VERTICES = 10_000  # summed over the polygons of a map
 
 # One edge: start (ax, ay), direction (ex, ey), 1/|e|², outward unit normal (nx, ny), offset.
 _Edge = tuple[float, float, float, float, float, float, float, float]
@@ -81,13 +87,26 @@ class ObstacleMap:
         polygons: each an (N, 2) array of vertices [m], convex, either winding order.
 
     Raises:
-        ValueError: a polygon that is empty, degenerate or not convex (the message names which).
+        ValueError: a polygon that is empty, degenerate or not convex (the message names which),
+            or more than :data:`MAX_OBSTACLES` polygons or :data:`MAX_OBSTACLE_VERTICES`
+            vertices.
     """
 
     def __init__(self, polygons: Iterable[ArrayLike] = ()) -> None:
+        given = list(polygons)
+        if len(given) > MAX_OBSTACLES:
+            raise ValueError(
+                f"obstacles: {len(given)} polygons, more than MAX_OBSTACLES = {MAX_OBSTACLES}"
+            )
         self.polygons: tuple[FloatArray, ...] = tuple(
-            as_convex_polygon(p, name=f"obstacles[{i}]") for i, p in enumerate(polygons)
+            as_convex_polygon(p, name=f"obstacles[{i}]") for i, p in enumerate(given)
         )
+        vertices = sum(len(p) for p in self.polygons)
+        if vertices > MAX_OBSTACLE_VERTICES:
+            raise ValueError(
+                f"obstacles: {vertices} vertices in all, more than MAX_OBSTACLE_VERTICES = "
+                f"{MAX_OBSTACLE_VERTICES}"
+            )
         for poly in self.polygons:
             poly.setflags(write=False)
         self._edges = [_edges(p) for p in self.polygons]

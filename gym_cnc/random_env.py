@@ -27,9 +27,10 @@ import numpy as np
 from gym_cnc import trajectories
 from gym_cnc.env import TrackingEnv
 from gym_cnc.geometry import rectangle
-from gym_cnc.obstacles import ObstacleMap
+from gym_cnc.obstacles import MAX_OBSTACLES, ObstacleMap
 from gym_cnc.scenario import Scenario, build_scenario
 from gym_cnc.trajectories import Reference
+from gym_cnc.validation import integer, real_numbers
 
 
 def random_reference(rng: np.random.Generator, dt: float) -> Reference:
@@ -104,10 +105,9 @@ class RandomTrackingEnv(TrackingEnv):
         for key in ("trajectory", "obstacles", "initial_pose", "scenario"):
             if kwargs.get(key) is not None:
                 raise ValueError(f"RandomTracking draws {key!r} itself; do not pass it")
-        if not (isinstance(max_obstacles, int) and max_obstacles >= 0):
-            raise ValueError(f"max_obstacles must be an integer >= 0, got {max_obstacles!r}")
-        offset = tuple(float(p) for p in pose_offset)
-        if len(offset) != 3 or any(not (p >= 0) for p in offset):
+        max_obstacles = integer("max_obstacles", max_obstacles, 0, MAX_OBSTACLES)
+        offset = real_numbers("pose_offset", pose_offset, 3, "x [m], y [m], theta [rad]")
+        if any(not (p >= 0) for p in offset):
             raise ValueError(f"pose_offset must be three numbers >= 0, got {pose_offset!r}")
         self.max_obstacles = max_obstacles
         self.pose_offset = offset
@@ -116,11 +116,15 @@ class RandomTrackingEnv(TrackingEnv):
     def observation_bound(
         self, duration: float | None = None, extent: float | None = None
     ) -> float:
-        # Every drawn reference lasts at most 60 s and fits in a 3 m square.
+        # Every drawn reference lasts at most 60 s and fits in a 3 m square; a drawn start (held
+        # by the arena) lies within pose_offset of it, and within randomize's reach of that.
+        reach = (
+            math.hypot(self.pose_offset[0], self.pose_offset[1]) + self.randomization.start_reach
+        )
         return super().observation_bound(
             duration=60.0 if duration is None else duration,
             extent=(
-                (3.0 + 2 * self.arena_margin) * math.sqrt(2) + 2.0 * self.randomization.start_reach
+                (3.0 + 2 * self.arena_margin) * math.sqrt(2) + 2.0 * reach
                 if extent is None
                 else extent
             ),

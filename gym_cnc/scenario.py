@@ -22,21 +22,32 @@ Scenario file (YAML; every key optional, unknown keys are errors)::
 
 ``action_mode`` is the environment's (``gym_cnc.actions``), not part of the :class:`Scenario`;
 :func:`load_scenario_file` returns it with the rest and ``TrackingEnv`` takes it out.
+
+**Limits.** A scenario file may be at most :data:`MAX_SCENARIO_FILE_BYTES` (1 MB) of UTF-8 text
+with no key twice in a mapping, and a scenario at most ``gym_cnc.obstacles.MAX_OBSTACLES``
+(1000) obstacles: a 12 MB file of 200 000 obstacles took minutes to load, and every step
+checks every obstacle. An episode lasts at most ``gym_cnc.trajectories.MAX_EPISODE_STEPS``
+control periods.
+
+**Numbers in YAML.** PyYAML follows YAML 1.1, which reads ``1e-7`` (an exponent, no dot) as the
+string ``'1e-7'``; write ``1.0e-7``. A string is refused wherever a number is expected (the
+error says so), and so are ``yes``/``no``/``true``/``false``, which YAML reads as booleans.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-import numbers
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 from gym_cnc.dynamics import DISTURBANCE_MODES, Disturbance, RobotParams
 from gym_cnc.geometry import rectangle
-from gym_cnc.obstacles import ObstacleMap
+from gym_cnc.obstacles import MAX_OBSTACLES, ObstacleMap
 from gym_cnc.trajectories import Reference, make_reference
+from gym_cnc.validation import is_real, real_number, real_numbers, string_hint
 
 SCENARIO_KEYS: tuple[str, ...] = (
     "trajectory",
@@ -48,6 +59,7 @@ SCENARIO_KEYS: tuple[str, ...] = (
     "control_dt",
 )
 FILE_KEYS: tuple[str, ...] = (*SCENARIO_KEYS, "action_mode")  # what a scenario file may hold
+MAX_SCENARIO_FILE_BYTES = 1_000_000  # a hand-written scenario is a few kB
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -117,14 +129,11 @@ def parse_robot(value: RobotParams | Mapping[str, Any] | None, name: str) -> Rob
     for key in value:
         if key not in allowed:
             raise ValueError(f"{name} has unknown field {key!r}; allowed: {allowed}")
-    fields: dict[str, float] = {}
     for key, item in value.items():
-        # float() of a non-number used to raise without saying which field was wrong.
-        try:
-            fields[key] = float(item)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f"{name}.{key} must be a number, got {item!r}") from error
-    return RobotParams(**fields)
+        # float(True) and float("0.65") used to be accepted; RobotParams checks the range.
+        if not is_real(item):
+            raise ValueError(f"{name}.{key} must be a number, got {item!r}{string_hint(item)}")
+    return RobotParams(**value)
 
 
 def parse_disturbance(value: Disturbance | Mapping[str, Any] | str | None) -> Disturbance:
@@ -148,7 +157,7 @@ def parse_disturbance(value: Disturbance | Mapping[str, Any] | str | None) -> Di
         if key not in allowed:
             raise ValueError(f"disturbance has unknown field {key!r}; allowed: {allowed}")
     options = dict(value)
-    if "amplitude" in options and isinstance(options["amplitude"], (int, float)):
+    if "amplitude" in options and is_real(options["amplitude"]):
         options["amplitude"] = (options["amplitude"], options["amplitude"])
     return Disturbance(**options)
 
@@ -161,6 +170,10 @@ def parse_obstacles(value: Sequence[Any] | ObstacleMap | None) -> ObstacleMap:
         return value
     if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
         raise TypeError(f"obstacles must be a list of (N, 2) vertex arrays, got {value!r}")
+    if len(value) > MAX_OBSTACLES:  # before building any of them
+        raise ValueError(
+            f"obstacles: {len(value)} given, more than MAX_OBSTACLES = {MAX_OBSTACLES}"
+        )
     polygons: list[Any] = []
     for i, item in enumerate(value):
         if isinstance(item, Mapping):
@@ -181,11 +194,14 @@ def parse_obstacles(value: Sequence[Any] | ObstacleMap | None) -> ObstacleMap:
                 raise ValueError(
                     f"obstacles[{i}]: a rectangle needs {sorted(missing)}, got {item!r}"
                 )
+            # Each field checked by name: a 3-item center used to fail in numpy's broadcasting,
+            # and YAML's `angle: yes` was read as 1 rad.
+            center = real_numbers(f"obstacles[{i}].center", options["center"], 2, "x [m], y [m]")
+            size = real_numbers(f"obstacles[{i}].size", options["size"], 2, "length, width [m]")
+            angle = real_number(f"obstacles[{i}].angle", options.get("angle", 0.0), unit=" [rad]")
             try:
-                polygons.append(
-                    rectangle(options["center"], options["size"], float(options.get("angle", 0.0)))
-                )
-            except (TypeError, ValueError) as error:
+                polygons.append(rectangle(center, size, angle))
+            except ValueError as error:
                 raise ValueError(f"obstacles[{i}]: {error}") from error
         else:
             polygons.append(item)
@@ -193,10 +209,16 @@ def parse_obstacles(value: Sequence[Any] | ObstacleMap | None) -> ObstacleMap:
 
 
 def _parse_pose(value: Sequence[float], name: str) -> tuple[float, float, float]:
-    try:
-        pose = tuple(float(v) for v in value)
-    except (TypeError, ValueError) as error:
-        raise TypeError(f"{name} must be (x, y, theta) numbers, got {value!r}") from error
+    # A string is a sequence too: "123" used to be the pose (1, 2, 3).
+    if isinstance(value, (str, bytes, Mapping)) or not hasattr(value, "__len__"):
+        raise TypeError(f"{name} must be (x, y, theta) numbers, got {value!r}")
+    items = tuple(value)
+    strings = [v for v in items if not is_real(v)]
+    if strings:
+        raise TypeError(
+            f"{name} must be (x, y, theta) numbers, got {value!r}{string_hint(strings[0])}"
+        )
+    pose = tuple(float(v) for v in items)
     if len(pose) != 3 or not all(math.isfinite(p) for p in pose):
         raise ValueError(f"{name} must be three finite numbers (x, y, theta), got {value!r}")
     return pose[0], pose[1], pose[2]
@@ -217,12 +239,9 @@ def build_scenario(
         ValueError / TypeError: naming the field, the value and what is allowed; among them a
             non-positive control period and a start pose whose footprint touches an obstacle.
     """
-    # numbers.Real admits numpy scalars (np.float32 used to be rejected); bool is not a period.
-    if isinstance(control_dt, bool) or not (
-        isinstance(control_dt, numbers.Real) and math.isfinite(control_dt) and control_dt > 0
-    ):
-        raise ValueError(f"control_dt must be a finite number > 0 [s], got {control_dt!r}")
-    reference = make_reference(trajectory, float(control_dt))
+    # Numpy scalars are periods too (np.float32 used to be rejected); a bool is not one.
+    control_dt = real_number("control_dt", control_dt, "> 0", " [s]")
+    reference = make_reference(trajectory, control_dt)
     obstacle_map = parse_obstacles(obstacles)
     true_robot = parse_robot(robot, "robot")
     told_robot = (
@@ -233,8 +252,8 @@ def build_scenario(
     if clearance <= 0.0:
         raise ValueError(
             f"initial_pose {pose} puts the robot's footprint (radius "
-            f"{true_robot.footprint_radius} m) inside an obstacle (clearance {clearance:.3f} m); "
-            "start it outside every obstacle"
+            f"{true_robot.footprint_radius} m) inside one of the obstacles (clearance "
+            f"{clearance:.3f} m); start it outside every obstacle"
         )
     return Scenario(
         reference=reference,
@@ -243,7 +262,7 @@ def build_scenario(
         disturbance=parse_disturbance(disturbance),
         robot=true_robot,
         nominal_robot=told_robot,
-        control_dt=float(control_dt),
+        control_dt=control_dt,
     )
 
 
@@ -254,37 +273,85 @@ def load_scenario_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     :func:`build_scenario`'s.
 
     Raises:
-        ValueError: the file cannot be parsed (with its name, line and column), is not a
-            mapping, or has an unknown key.
+        ValueError: the file is larger than :data:`MAX_SCENARIO_FILE_BYTES`, is not UTF-8 text,
+            cannot be parsed or gives a key twice (with its line and column), is not a mapping,
+            or has an unknown key; every message names the file.
         ImportError: PyYAML is not installed (``pip install gym-cnc[yaml]``).
     """
     try:
         import yaml
     except ImportError as error:  # pragma: no cover - depends on the install
         raise ImportError("scenario files need PyYAML: pip install 'gym-cnc[yaml]'") from error
-    with open(path, encoding="utf-8") as handle:
-        text = handle.read()
+    name = os.fspath(path)
+    with open(path, "rb") as handle:
+        raw = handle.read(MAX_SCENARIO_FILE_BYTES + 1)  # a stream need not have a size
+    if len(raw) > MAX_SCENARIO_FILE_BYTES:
+        raise ValueError(
+            f"scenario file {name!r} is larger than MAX_SCENARIO_FILE_BYTES = "
+            f"{MAX_SCENARIO_FILE_BYTES} bytes"
+        )
     try:
-        data = yaml.safe_load(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ValueError(
+            f"scenario file {name!r} is not UTF-8 text (byte {error.start}: {error.reason}); "
+            "a scenario file is YAML"
+        ) from None
+    try:
+        data = yaml.load(text, Loader=_loader_class())  # a SafeLoader subclass: safe
     except yaml.MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
         raise ValueError(
-            f"cannot parse scenario file {os.fspath(path)!r} at {where}: {error.problem or error}"
+            f"cannot parse scenario file {name!r} at {where}: {error.problem or error}"
         ) from error
     except yaml.YAMLError as error:
-        raise ValueError(f"cannot parse scenario file {os.fspath(path)!r}: {error}") from error
+        raise ValueError(f"cannot parse scenario file {name!r}: {error}") from error
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ValueError(
-            f"scenario file {os.fspath(path)!r} must hold a mapping of {list(FILE_KEYS)}, "
+            f"scenario file {name!r} must hold a mapping of {list(FILE_KEYS)}, "
             f"got {type(data).__name__}"
         )
     unknown = [k for k in data if k not in FILE_KEYS]
     if unknown:
         raise ValueError(
-            f"scenario file {os.fspath(path)!r} has unknown key(s) {unknown}; "
-            f"allowed: {list(FILE_KEYS)}"
+            f"scenario file {name!r} has unknown key(s) {unknown}; allowed: {list(FILE_KEYS)}"
         )
     return data
+
+
+@functools.cache
+def _loader_class() -> Any:
+    """PyYAML's safe loader (its C parser where there is one) that refuses a repeated key.
+
+    PyYAML keeps the last of two equal keys without a word, so ``control_dt`` given twice was
+    silently the second value.
+    """
+    import yaml
+
+    class Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            if isinstance(node, yaml.MappingNode):
+                first: dict[Any, Any] = {}  # key -> where it was first given
+                for key_node, _ in node.value:
+                    if key_node.tag == "tag:yaml.org,2002:merge":
+                        continue  # a mapping merged in with << may be overridden
+                    key = self.construct_object(key_node, deep=deep)
+                    try:
+                        given = first.get(key)
+                    except TypeError:  # an unhashable key: the base class refuses it
+                        continue
+                    if given is not None:
+                        raise yaml.constructor.ConstructorError(
+                            "while constructing a mapping",
+                            node.start_mark,
+                            f"key {key!r} given twice (first on line {given.line + 1}); "
+                            "give each key once",
+                            key_node.start_mark,
+                        )
+                    first[key] = key_node.start_mark
+            return super().construct_mapping(node, deep=deep)
+
+    return Loader

@@ -28,7 +28,12 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gym_cnc.validation import real_array, real_number, real_numbers
+
 FloatArray = NDArray[np.float64]
+# The most control periods an episode may last: the reference table (and the vector env's) is
+# allocated up front, and control_dt = 1e-9 over 50 s used to ask for 373 GiB.
+MAX_EPISODE_STEPS = 100_000
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -86,31 +91,38 @@ class Reference:
             )
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite number > 0 [s], got {dt!r}")
-        xd = np.gradient(xs, dt)
-        yd = np.gradient(ys, dt)
-        # Second derivatives for omega_r (eq. 8). Differencing the first-order one-sided end
-        # values of xd against the central ones made x_r'' exactly half the true value at the
-        # first and last sample and 3/4 of it at the second and second-to-last (omega_r of a
-        # circle started at half its rate). Second-order end differences remove that bias; the
-        # interior values are the same central differences as before.
-        edge: Literal[1, 2] = 2 if len(xs) >= 3 else 1
-        xdd = np.gradient(np.gradient(xs, dt, edge_order=edge), dt, edge_order=edge)
-        ydd = np.gradient(np.gradient(ys, dt, edge_order=edge), dt, edge_order=edge)
-        speed2 = xd * xd + yd * yd
-        v = np.sqrt(speed2)
-        moving = v > 1e-9
-        theta = np.arctan2(yd, xd)
-        # Where the reference pauses, hold the previous heading (the first one for a start
-        # at rest is taken from the first motion).
-        if not moving.all():
-            idx = np.where(moving, np.arange(len(xs)), -1)
-            idx = np.maximum.accumulate(idx)
-            first = int(np.argmax(moving)) if moving.any() else 0
-            idx[idx < 0] = first
-            theta = theta[idx]
-        theta = np.unwrap(theta)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # Positions near the float limit overflow here; the check below names the shape.
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            xd = np.gradient(xs, dt)
+            yd = np.gradient(ys, dt)
+            # Second derivatives for omega_r (eq. 8). Differencing the first-order one-sided end
+            # values of xd against the central ones made x_r'' exactly half the true value at the
+            # first and last sample and 3/4 of it at the second and second-to-last (omega_r of a
+            # circle started at half its rate). Second-order end differences remove that bias; the
+            # interior values are the same central differences as before.
+            edge: Literal[1, 2] = 2 if len(xs) >= 3 else 1
+            xdd = np.gradient(np.gradient(xs, dt, edge_order=edge), dt, edge_order=edge)
+            ydd = np.gradient(np.gradient(ys, dt, edge_order=edge), dt, edge_order=edge)
+            speed2 = xd * xd + yd * yd
+            v = np.sqrt(speed2)
+            moving = v > 1e-9
+            theta = np.arctan2(yd, xd)
+            # Where the reference pauses, hold the previous heading (the first one for a start
+            # at rest is taken from the first motion).
+            if not moving.all():
+                idx = np.where(moving, np.arange(len(xs)), -1)
+                idx = np.maximum.accumulate(idx)
+                first = int(np.argmax(moving)) if moving.any() else 0
+                idx[idx < 0] = first
+                theta = theta[idx]
+            theta = np.unwrap(theta)
             omega = np.where(moving, (xd * ydd - yd * xdd) / speed2, 0.0)
+        finite_positions = np.isfinite(xs).all() and np.isfinite(ys).all()  # else __post_init__
+        if finite_positions and not (np.isfinite(v).all() and np.isfinite(omega).all()):
+            raise ValueError(
+                f"trajectory {name!r}: its speed v_r or turn rate omega_r is not finite (positions "
+                f"up to {float(np.max(np.abs(np.concatenate((xs, ys))))):.3g} m every dt = {dt} s)"
+            )
         return cls(name=name, dt=float(dt), x=xs, y=ys, theta=theta, v=v, omega=omega)
 
     @property
@@ -147,16 +159,26 @@ class Reference:
         return float(self.x.min()), float(self.x.max()), float(self.y.min()), float(self.y.max())
 
 
+def _numbers(shape: str, **values: Any) -> tuple[float, ...]:
+    """The shape's arguments as floats, each a finite number (not a bool, not a string)."""
+    return tuple(real_number(f"{shape}: {key}", value) for key, value in values.items())
+
+
 def _sample(
     name: str,
     position: Callable[[FloatArray], tuple[FloatArray, FloatArray]],
     duration: float,
     dt: float,
 ) -> Reference:
-    if not (math.isfinite(duration) and duration > 0):
-        raise ValueError(f"{name}: duration must be a finite number > 0 [s], got {duration!r}")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"{name}: dt must be a finite number > 0 [s], got {dt!r}")
+    duration = real_number(f"{name}: duration", duration, "> 0", " [s]")
+    dt = real_number(f"{name}: dt", dt, "> 0", " [s]")
+    # Checked before round() (duration / dt can overflow to inf) and before allocating.
+    if not duration / dt <= MAX_EPISODE_STEPS + 0.5:
+        raise ValueError(
+            f"{name}: duration {duration} s at control_dt = {dt} s is {duration / dt:.3g} "
+            f"control periods, more than MAX_EPISODE_STEPS = {MAX_EPISODE_STEPS}; use a longer "
+            "control_dt or a shorter duration"
+        )
     steps = round(duration / dt)
     if abs(steps * dt - duration) > 1e-9 * max(1.0, duration) or steps < 1:
         raise ValueError(
@@ -184,8 +206,8 @@ def lemniscate(
         center: (x, y) of the crossing point [m].
         amplitude: (x, y) half-extents [m].
     """
-    cx, cy = (float(c) for c in center)
-    ax, ay = (float(a) for a in amplitude)
+    cx, cy = real_numbers("lemniscate: center", center, 2, "x [m], y [m]")
+    ax, ay = real_numbers("lemniscate: amplitude", amplitude, 2, "x [m], y [m]")
     # The angular rate is computed inside the lambda, which _sample calls only after it has
     # validated ``duration``: computing it here raised ZeroDivisionError for duration = 0.
     return _sample(
@@ -219,9 +241,10 @@ def square(
         speed: constant speed along the sides [m/s].
         origin: the first corner (x, y) [m].
     """
+    side, speed = (real_number(f"square: {k}", v) for k, v in (("side", side), ("speed", speed)))
     if not (side > 0 and speed > 0):
         raise ValueError(f"square: side and speed must be > 0, got {side!r} and {speed!r}")
-    ox, oy = (float(c) for c in origin)
+    ox, oy = real_numbers("square: origin", origin, 2, "x [m], y [m]")
     corners = np.array(
         [[0, 0], [side, 0], [side, side], [0, side], [0, 0]], dtype=np.float64
     ) + np.array([ox, oy])
@@ -245,11 +268,12 @@ def circle(
         center: (x, y) [m].
         laps: number of laps (the duration is ``laps * period``).
     """
+    radius, period, laps = _numbers("circle", radius=radius, period=period, laps=laps)
     if not (radius > 0 and period > 0 and laps > 0):
         raise ValueError(
             f"circle: radius, period and laps must be > 0, got {radius!r}, {period!r}, {laps!r}"
         )
-    cx, cy = (float(c) for c in center)
+    cx, cy = real_numbers("circle: center", center, 2, "x [m], y [m]")
     w = 2.0 * math.pi / period
     return _sample(
         "circle",
@@ -276,9 +300,10 @@ def figure_eight(
         period: time for one loop [s].
         center: the crossing point (x, y) [m].
     """
+    size, period = _numbers("figure_eight", size=size, period=period)
     if not (size > 0 and period > 0):
         raise ValueError(f"figure_eight: size and period must be > 0, got {size!r}, {period!r}")
-    cx, cy = (float(c) for c in center)
+    cx, cy = real_numbers("figure_eight: center", center, 2, "x [m], y [m]")
     w = 2.0 * math.pi / period
 
     def position(t: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -311,12 +336,19 @@ def spiral(
         duration: T [s].
         center: (x, y) [m].
     """
+    inner_radius, outer_radius, turns, duration = _numbers(
+        "spiral",
+        inner_radius=inner_radius,
+        outer_radius=outer_radius,
+        turns=turns,
+        duration=duration,
+    )
     if not (inner_radius > 0 and outer_radius > 0 and turns > 0):
         raise ValueError(
             f"spiral: inner_radius, outer_radius and turns must be > 0, got {inner_radius!r}, "
             f"{outer_radius!r}, {turns!r}"
         )
-    cx, cy = (float(c) for c in center)
+    cx, cy = real_numbers("spiral: center", center, 2, "x [m], y [m]")
     r0, r1 = float(inner_radius), float(outer_radius)
 
     def position(t: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -336,12 +368,7 @@ def waypoints(points: ArrayLike, dt: float = 0.5) -> Reference:
             increasing; the last time must be a whole number of control periods.
         dt: Ts [s].
     """
-    try:
-        pts = np.array(points, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise TypeError(
-            f"waypoints must be (N, 3) rows of numbers (t, x, y), got {points!r}"
-        ) from error
+    pts = real_array("waypoints", points, "(N, 3) rows of numbers (t, x, y)")
     if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
         raise ValueError(
             f"waypoints must be (N, 3) rows (t, x, y) with N >= 2, got shape {pts.shape}"

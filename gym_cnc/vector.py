@@ -82,7 +82,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     (``gym_cnc.actions``: tau = a · torque_limit [N·m] in the default torque mode, a commanded
     (v, omega) reached by the servo in velocity mode, shared by all rows).
     Values outside [-1, 1] are clipped; NaN or infinite values (in any row, also one about to
-    be reset) raise ``ValueError``, as does any other shape than (N, 2).
+    be reset) raise ``ValueError``, as do any other shape than (N, 2) and anything but real
+    numbers (strings, bools, complex numbers).
 
     ## Step, termination and auto-reset
 
@@ -463,12 +464,20 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     def _check_actions(self, actions: Any) -> FloatArray:
         shape = (self.num_envs, 2)
         try:
-            a = np.asarray(actions, dtype=np.float64)
+            a = np.asarray(actions)
         except (TypeError, ValueError) as err:
             raise ValueError(
                 f"actions must be an array of shape {shape} (normalised tau_L, tau_R per row), "
                 f"got a {type(actions).__name__} that is not numeric"
             ) from err
+        # Real numbers only: a float64 conversion read strings as numbers, bools as 0/1 and
+        # complex numbers as their real parts.
+        if a.dtype.kind not in "fiu":
+            raise ValueError(
+                f"actions must be an array of shape {shape} of real numbers (normalised tau_L, "
+                f"tau_R per row), got an array of dtype {a.dtype}"
+            )
+        a = np.asarray(a, dtype=np.float64)
         if a.shape != shape:
             raise ValueError(
                 f"actions must have shape {shape} (normalised tau_L, tau_R per row), "

@@ -67,10 +67,30 @@ def read_metadata(model_dir: Path) -> dict[str, Any]:
     """``model_dir/metadata.json``, or ``{}`` where there is none.
 
     Raises:
-        ValueError: the file is not a JSON object (the message names it).
+        ValueError: the file is not a JSON object, its ``args``, ``run`` or
+            ``run.env_kwargs`` is not an object, or ``run.env_kwargs.action_mode`` is no action
+            mode (the message names the file).
     """
     path = model_dir / METADATA_FILE
-    return read_json(path) if path.is_file() else {}
+    if not path.is_file():
+        return {}
+    meta = read_json(path)
+    # Readers call meta.get("run", {}).get(...): a list there used to raise AttributeError.
+    for key in ("args", "run"):
+        if key in meta and not isinstance(meta[key], dict):
+            raise ValueError(
+                f"{path}: {key!r} must be a JSON object, got {type(meta[key]).__name__}"
+            )
+    env_kwargs = meta.get("run", {}).get("env_kwargs")
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ValueError(
+            f"{path}: 'run.env_kwargs' must be a JSON object, got {type(env_kwargs).__name__}"
+        )
+    try:
+        model_action_mode(meta)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{path}: 'run.env_kwargs.action_mode': {error}") from None
+    return meta
 
 
 def read_json(path: Path) -> dict[str, Any]:
@@ -192,6 +212,16 @@ def load_normalization(path: Path, shape: tuple[int, ...] | None = None) -> dict
         raise ValueError(
             f"{path}: not normalisation statistics written by train.py ({error})"
         ) from None
+    # Readable but wrong numbers (a negative variance, a NaN clip) gave NaN observations.
+    if out["clip"].shape != () or out["epsilon"].shape != ():
+        raise ValueError(f"{path}: 'clip' and 'epsilon' must be single numbers")
+    if not (np.isfinite(out["mean"]).all() and np.isfinite(out["var"]).all()):
+        raise ValueError(f"{path}: 'mean' and 'var' must be finite")
+    if (out["var"] < 0).any() or not (out["clip"] > 0 and out["epsilon"] >= 0):
+        raise ValueError(
+            f"{path}: expected var >= 0, clip > 0 and epsilon >= 0, got clip {out['clip']} "
+            f"and epsilon {out['epsilon']}"
+        )
     if shape is not None and (out["mean"].shape != shape or out["var"].shape != shape):
         raise ValueError(
             f"{path}: statistics of shape {out['mean'].shape}, but the model's observations "
@@ -224,10 +254,40 @@ def load_model(algo: str, path: Path, **kwargs: Any) -> Any:
             f"{path}: not a complete Stable-Baselines3 model (no 'data' and 'policy.pth' in the"
             " archive: a truncated file, or a zip of something else)"
         )
+    saved = _saved_algorithm(path)
+    if saved is not None and saved != algo:
+        raise ValueError(f"{path}: a {saved} model (by its policy class), not a {algo} model")
     try:
         return algorithm_class(algo).load(path, **kwargs)
-    except (AssertionError, KeyError, ValueError, RuntimeError, EOFError, TypeError) as error:
+    except (
+        AssertionError,
+        AttributeError,  # a policy of another algorithm: "... has no attribute 'actor'"
+        KeyError,
+        ValueError,
+        RuntimeError,
+        EOFError,
+        TypeError,
+    ) as error:
         raise ValueError(f"{path}: cannot be loaded as a {algo} model ({error})") from None
+
+
+# The module of each algorithm's policy classes, as SB3 records it in a model's "data".
+_POLICY_MODULES = {
+    "stable_baselines3.common.policies": "ppo",
+    "stable_baselines3.sac.policies": "sac",
+    "stable_baselines3.td3.policies": "td3",
+}
+
+
+def _saved_algorithm(path: Path) -> str | None:
+    """The algorithm whose policy class a model zip names; None where it names no known one."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+        module = data["policy_class"]["__module__"]
+    except (KeyError, TypeError, ValueError, OSError, zipfile.BadZipFile):
+        return None  # SB3's own load says what is wrong
+    return _POLICY_MODULES.get(module)
 
 
 def check_metadata(meta: dict[str, Any], where: Path, algo: str, env_id: str | None) -> None:
@@ -282,7 +342,7 @@ class SB3Policy:
             )
         self.metadata: dict[str, Any] = read_metadata(self.model_dir)
         meta_file = self.model_dir / METADATA_FILE
-        algo = algo or self.metadata.get("args", {}).get("algo")
+        algo = algo or self.metadata.get("args", {}).get("algo")  # read_metadata: a dict
         if algo not in ALGOS:
             raise ValueError(f"unknown algorithm {algo!r} for {model_file}; valid: {ALGOS}")
         check_metadata(self.metadata, meta_file, algo, env_id)
