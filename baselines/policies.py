@@ -95,7 +95,16 @@ def _rl(algo: str, trained_on: str | None = None) -> PolicyFactory:
     def factory(env: gym.Env[Any, Any], **options: Any) -> Any:
         from baselines.rl.policy import load_policy
 
-        return load_policy(algo, env, **{"trained_on": trained_on, **options})
+        try:
+            return load_policy(algo, env, **{"trained_on": trained_on, **options})
+        except ModuleNotFoundError as error:  # a core install has no SB3 (nor torch)
+            if (error.name or "").split(".")[0] not in ("stable_baselines3", "torch"):
+                raise
+            raise ModuleNotFoundError(
+                f"the {algo} policy needs Stable-Baselines3 ({error.name} is not installed): "
+                'pip install "gym-cnc[baselines]"',
+                name=error.name,
+            ) from error
 
     factory.__doc__ = f"The shipped {algo} model" + (
         f" trained on {trained_on}." if trained_on else "."
