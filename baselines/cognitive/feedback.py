@@ -7,10 +7,19 @@ Pure functions; the policy composes them.
 * :func:`backstepping_command` — eq. 12 (Kanayama's law):
   v_c = v_r cos e_theta + k_x e_x,  omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta.
 * :func:`command_rate` — eq. 13: the time derivative of v_c for frozen v_r, omega_r and gains.
-* :func:`pole_placement_gains` — eqs. 19–21: k* from the desired poles z_1, z_2, z_3, in the
-  form docs/paper-notes.md §4 derives (``form="derived"``, default) or as printed
-  (``form="printed"``), optionally with k_theta raised to 2 xi sqrt(k_y)
-  (``GainDesign.lateral_damping``).
+* :func:`pole_placement_gains` — eqs. 19–21: k* from the desired poles, three ways
+  (``GainDesign.placement``): ``"exact"`` (default) assigns all three poles of the linearised
+  discrete error dynamics (:func:`exact_gains`); ``"derived"`` is eqs. 20–21 in the form
+  docs/paper-notes.md §4 derives and ``"printed"`` eqs. 20–21 as printed. Optionally k_theta is
+  raised to 2 xi sqrt(k_y) (``GainDesign.lateral_damping``).
+* :func:`error_dynamics` and :func:`closed_loop_poles` — eqs. 11–12 linearised about the
+  reference (e = 0, v = v_c, omega = omega_c) and stepped by forward Euler over Ts:
+  e(k+1) = (I + Ts A) e(k), A = [[-k_x, omega_r, 0], [-omega_r, 0, v_r],
+  [0, -k_y v_r, -k_theta v_r]] (docs/paper-notes.md §4).
+
+  With k_x = k_theta (eq. 20) eqs. 20–21 fix only the trace and the second coefficient of the
+  characteristic polynomial of I + Ts A; its determinant is left free, so the achieved poles
+  are not the desired ones and can lie outside the unit circle (docs/controller.md §4).
 * :func:`gain_gradient` — eq. 22's ∂J/∂k for J = ½ |q_r(k+1) - q_m(k+1)|², through the
   identifier's Jacobian with respect to its torque inputs (the paper does not write J out; this is
   docs/paper-notes.md §4's most plausible reading); eqs. 23–25 then read k(k) = k*(k) + Δk(k).
@@ -46,38 +55,45 @@ from gym_cnc.dynamics import RobotParams, inverse_dynamics
 
 Law = Literal["corrected", "literal"]
 GradientLaw = Literal["corrected", "literal", "step-ahead"]
-GainForm = Literal["derived", "printed"]
+Placement = Literal["exact", "derived", "printed"]
+PLACEMENTS: tuple[Placement, ...] = ("exact", "derived", "printed")
 
 
 @dataclasses.dataclass(frozen=True)
 class GainDesign:
     """Pole placement of eqs. 19–21 and the limits put on its gains.
 
+    The defaults are the shipped design, the one ``CognitivePolicy`` uses
+    (``policy.default_design`` only sets Ts): ``placement``, ``natural_frequency``,
+    ``lateral_damping`` and the k_y cap ``gain_max[1]`` are chosen on the dev split by
+    ``python -m baselines.cognitive.tune`` (docs/controller.md §2).
+
     Attributes:
         damping: xi in (0, 1), eq. 19.
-        natural_frequency: omega_n [rad/s], eq. 19. At Ts = 0.5 s the gains are stable only for
-            about 0.8–1.5 rad/s (docs/paper-notes.md §4).
+        natural_frequency: omega_n [rad/s], eq. 19.
         dt: Ts [s].
-        form: ``"derived"`` (docs/paper-notes.md §4) or ``"printed"`` (eq. 21 as printed).
-        v_floor: v_r is clamped to at least this in eqs. 20–21 (k_y* grows as 1 / v_r²) [m/s].
+        placement: ``"exact"`` (:func:`exact_gains`: all three poles placed), ``"derived"``
+            (eqs. 20–21 as docs/paper-notes.md §4 derives them) or ``"printed"`` (eq. 21 as
+            printed).
+        v_floor: v_r is clamped to at least this in the design (the gains grow as 1 / v_r and
+            1 / v_r²; at v_r = 0 the lateral error is not controllable) [m/s].
         gain_min: every gain is kept at least this (eq. 18 requires k > 0).
         gain_max: (k_x, k_y, k_theta) upper limits.
         lateral_damping: raise k_theta to at least 2 xi sqrt(k_y) (then cap it). Linearised
             about the reference, eqs. 11–12 give e_y'' + k_theta v_r e_y' + k_y v_r² e_y = 0
-            for the lateral error, of damping k_theta / (2 sqrt(k_y)); with eq. 20's
-            k_theta = k_x (about 1.7) and the k_y a slow reference needs (eq. 21 grows as
-            1 / v_r²), that is 0.1–0.2, and the robot swings across the path after every
-            corner. The floor gives the lateral loop the same damping xi as the poles.
+            for the lateral error (omega_r = 0), of damping k_theta / (2 sqrt(k_y)); with
+            eq. 20's k_theta = k_x that is low. The floor gives the lateral loop the damping xi,
+            and moves every pole, exact placement's included.
     """
 
     damping: float = 0.7
     natural_frequency: float = 1.0
     dt: float = 0.5
-    form: GainForm = "derived"
+    placement: Placement = "derived"
     v_floor: float = 0.05
     gain_min: float = 0.05
-    gain_max: tuple[float, float, float] = (4.0, 60.0, 4.0)
-    lateral_damping: bool = False
+    gain_max: tuple[float, float, float] = (4.0, 120.0, 20.0)
+    lateral_damping: bool = True
 
     def __post_init__(self) -> None:
         if not 0.0 < self.damping < 1.0:
@@ -86,13 +102,22 @@ class GainDesign:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"GainDesign.{name} must be a finite number > 0, got {value!r}")
-        if self.form not in ("derived", "printed"):
-            raise ValueError(f"GainDesign.form must be 'derived' or 'printed', got {self.form!r}")
+        if self.placement not in PLACEMENTS:
+            raise ValueError(
+                f"GainDesign.placement must be one of {', '.join(PLACEMENTS)}, "
+                f"got {self.placement!r}"
+            )
+        if len(self.gain_max) != 3 or not all(g > self.gain_min for g in self.gain_max):
+            raise ValueError(
+                f"GainDesign.gain_max must be three limits > gain_min = {self.gain_min}, "
+                f"got {self.gain_max!r}"
+            )
 
     def poles(self) -> tuple[complex, complex, complex]:
-        """z_1, z_2, z_3 of eq. 19.
+        """z_1, z_2, z_3 of eq. 19, the roots of the characteristic polynomial being -z_i.
 
-        z_1 = -exp(-2 xi wn Ts), z_2,3 = -exp(-xi wn Ts ± j wn √(1 - xi²) Ts).
+        z_1 = -exp(-2 xi wn Ts), z_2,3 = -exp(-xi wn Ts ± j wn √(1 - xi²) Ts): eq. 19 writes
+        the polynomial as (Z + z_1)(Z + z_2)(Z + z_3).
         """
         a = self.damping * self.natural_frequency * self.dt
         b = self.natural_frequency * math.sqrt(1.0 - self.damping**2) * self.dt
@@ -100,33 +125,133 @@ class GainDesign:
         z2 = -complex(math.exp(-a) * math.cos(b), math.exp(-a) * math.sin(b))
         return z1, z2, z2.conjugate()
 
+    def desired_poles(self) -> tuple[complex, complex, complex]:
+        """The desired eigenvalues of the discrete error dynamics, -z_1, -z_2, -z_3."""
+        z1, z2, z3 = self.poles()
+        return -z1, -z2, -z3
+
+
+def error_dynamics(
+    v_ref: float, omega_ref: float, gains: tuple[float, float, float], dt: float
+) -> np.ndarray:
+    """(3, 3) I + Ts A: eqs. 11–12 linearised at e = 0, one forward-Euler step of Ts.
+
+    With v = v_c, omega = omega_c of eq. 12, the first-order terms of eq. 11 are
+    e_x' = -k_x e_x + omega_r e_y, e_y' = -omega_r e_x + v_r e_theta and
+    e_theta' = -k_y v_r e_y - k_theta v_r e_theta.
+    """
+    kx, ky, kth = gains
+    a = np.array(
+        [
+            [-kx, omega_ref, 0.0],
+            [-omega_ref, 0.0, v_ref],
+            [0.0, -ky * v_ref, -kth * v_ref],
+        ]
+    )
+    return np.eye(3) + dt * a
+
+
+def closed_loop_poles(
+    v_ref: float, omega_ref: float, gains: tuple[float, float, float], dt: float
+) -> np.ndarray:
+    """(3,) eigenvalues of :func:`error_dynamics`, sorted by real then imaginary part."""
+    return np.sort_complex(np.linalg.eigvals(error_dynamics(v_ref, omega_ref, gains, dt)))
+
+
+def exact_gains(
+    v_ref: float, omega_ref: float, poles: tuple[complex, complex, complex], dt: float
+) -> tuple[float, float, float]:
+    """(k_x, k_y, k_theta) that place every eigenvalue of I + Ts A (:func:`error_dynamics`).
+
+    The poles p_i are those of the discrete loop; lambda_i = (p_i - 1) / Ts are the ones A must
+    have. With c_1 = -Σ lambda_i, c_2 = Σ_{i<j} lambda_i lambda_j, c_3 = -Π lambda_i, and the
+    rates u = k_x, a = k_theta v_r, b = k_y v_r², matching det(s I - A) =
+    s³ + (u + a) s² + (u a + b + omega_r²) s + (u b + omega_r² a) gives a = c_1 - u,
+    b = c_2 - omega_r² - u a, and u a root of the cubic
+    u³ - c_1 u² + (c_2 - 2 omega_r²) u + omega_r² c_1 - c_3 = 0.
+
+    **Which root.** Every real root places the poles. The rule takes the one whose smallest
+    rate min(u, a, b) is largest: a root with all three gains > 0 whenever one exists (at
+    omega_r = 0 it is the only real root, u = -lambda_1, the lateral pair getting the complex
+    poles). For some omega_r no real root gives three positive gains; the rule then returns the
+    least negative one, and :func:`pole_placement_gains` clamps it to the gain limits (the
+    poles are then not placed; docs/controller.md §4 gives the bands of omega_r). The choice
+    depends on omega_r only, not on v_r.
+
+    Args:
+        v_ref: v_r [m/s], nonzero (at v_r = 0 the lateral error is not controllable).
+        omega_ref: omega_r [rad/s].
+        poles: the desired eigenvalues, real or in conjugate pairs (``desired_poles()``).
+        dt: Ts [s].
+
+    Raises:
+        ValueError: v_r = 0 or not finite, or poles not closed under conjugation.
+    """
+    if not (math.isfinite(v_ref) and v_ref != 0.0):
+        raise ValueError(f"exact_gains needs a finite v_ref != 0, got {v_ref!r}")
+    lam = (np.asarray(poles, dtype=np.complex128) - 1.0) / dt
+    coefficients = np.poly(lam)  # s³ + c_1 s² + c_2 s + c_3
+    if np.max(np.abs(coefficients.imag)) > 1e-9 * np.max(np.abs(coefficients)):
+        raise ValueError(f"poles must be real or conjugate pairs, got {poles!r}")
+    _, c1, c2, c3 = coefficients.real
+    w2 = omega_ref**2
+    cubic = np.array([1.0, -c1, c2 - 2.0 * w2, w2 * c1 - c3])
+    roots = np.roots(cubic)
+    real = roots.real[np.abs(roots.imag) <= 1e-7 * (1.0 + np.abs(roots))]
+    if real.size == 0:  # rounding on a multiple root: its real part is the root
+        real = roots.real[np.argsort(np.abs(roots.imag))[:1]]
+    real = np.array([_newton(cubic, u) for u in real])
+
+    def rates(u: float) -> tuple[float, float, float]:
+        a = c1 - u
+        return u, a, c2 - w2 - u * a
+
+    u, a, b = max((rates(float(u)) for u in real), key=min)
+    return u, b / v_ref**2, a / v_ref
+
+
+def _newton(cubic: np.ndarray, u: float) -> float:
+    """Two Newton steps on a root of the cubic (np.roots is accurate to ~1e-12 only)."""
+    derivative = np.polyder(cubic)
+    for _ in range(2):
+        slope = float(np.polyval(derivative, u))
+        if slope == 0.0:
+            break
+        u -= float(np.polyval(cubic, u)) / slope
+    return u
+
 
 def pole_placement_gains(
     v_ref: float, omega_ref: float, design: GainDesign
 ) -> tuple[float, float, float]:
-    """k_x*, k_y*, k_theta* of eqs. 20–21, clamped to ``[gain_min, gain_max]``.
+    """k_x*, k_y*, k_theta* of the design's placement, clamped to ``[gain_min, gain_max]``.
 
-    With ``design.lateral_damping`` k_theta is raised to 2 xi sqrt(k_y) before the clamp.
+    v_r is replaced by max(|v_r|, v_floor) (the design is that of a forward reference). With
+    ``design.lateral_damping`` k_theta is raised to 2 xi sqrt(k_y) before the clamp.
 
-    Eq. 20: k_x* = k_theta* = (S + 3) / (Ts (1 + v_r)), S = z_1 + z_2 + z_3.
-    Eq. 21, derived (docs/paper-notes.md §4), with P = z_1 z_2 + z_1 z_3 + z_2 z_3:
+    ``"exact"``: :func:`exact_gains` for ``design.desired_poles()``.
+    Eq. 20 (``"derived"``, ``"printed"``): k_x* = k_theta* = (S + 3) / (Ts (1 + v_r)),
+    S = z_1 + z_2 + z_3. Eq. 21, derived (docs/paper-notes.md §4), with
+    P = z_1 z_2 + z_1 z_3 + z_2 z_3:
     k_y* = [P - 3 - Ts² omega_r² + 2 (S + 3) - v_r ((S + 3) / (1 + v_r))²] / (Ts² v_r²);
     as printed: Ts² v_r² in place of Ts² omega_r², and Ts v_r in place of v_r.
     """
-    z1, z2, z3 = design.poles()
-    s = (z1 + z2 + z3).real
-    p = (z1 * z2 + z1 * z3 + z2 * z3).real
     ts = design.dt
     v = max(abs(v_ref), design.v_floor)
-    kx = (s + 3.0) / (ts * (1.0 + v))
-    ratio2 = ((s + 3.0) / (1.0 + v)) ** 2
-    if design.form == "derived":
-        ky = (p - 3.0 - ts**2 * omega_ref**2 + 2.0 * (s + 3.0) - v * ratio2) / (ts**2 * v**2)
+    if design.placement == "exact":
+        kx, ky, kth = exact_gains(v, omega_ref, design.desired_poles(), ts)
     else:
-        ky = (p - 3.0 - ts**2 * v**2 + 2.0 * (s + 3.0) - ts * v * ratio2) / (ts**2 * v**2)
+        z1, z2, z3 = design.poles()
+        s = (z1 + z2 + z3).real
+        p = (z1 * z2 + z1 * z3 + z2 * z3).real
+        kx = kth = (s + 3.0) / (ts * (1.0 + v))
+        ratio2 = ((s + 3.0) / (1.0 + v)) ** 2
+        if design.placement == "derived":
+            ky = (p - 3.0 - ts**2 * omega_ref**2 + 2.0 * (s + 3.0) - v * ratio2) / (ts**2 * v**2)
+        else:
+            ky = (p - 3.0 - ts**2 * v**2 + 2.0 * (s + 3.0) - ts * v * ratio2) / (ts**2 * v**2)
     lo, hi = design.gain_min, design.gain_max
     ky = min(max(ky, lo), hi[1])
-    kth = kx
     if design.lateral_damping:
         kth = max(kth, 2.0 * design.damping * math.sqrt(ky))
     return min(max(kx, lo), hi[0]), ky, min(max(kth, lo), hi[2])

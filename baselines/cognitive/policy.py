@@ -13,10 +13,11 @@
    the acceleration of the chosen law; the torque by the inverse dynamics. The torque and the
    prediction depend on each other, so the loop is iterated (``iterations`` times, from the
    previous step's torque; it contracts: ∂a/∂a ≈ -k_x Ts / 2, of magnitude below 1);
-4. the gains k* by pole placement (eqs. 19–21) at v_r(k+1), omega_r(k+1), with the lateral
-   damping floor k_theta >= 2 xi sqrt(k_y) (``feedback.GainDesign.lateral_damping``), plus Δk by
-   gradient descent (eq. 22) on J = ½ |q_r(k+1) - q_m(k+1)|² through the identifier's torque
-   Jacobian (``identifier.jacobian_torque``), every gain kept in its limits (eq. 18);
+4. the gains k* by pole placement (eqs. 19–21, ``feedback.pole_placement_gains`` with the
+   design's ``placement``) at v_r(k+1), omega_r(k+1), plus Δk by gradient descent (eq. 22) on
+   J = ½ |q_r(k+1) - q_m(k+1)|² through the predictor's torque Jacobian
+   (``identifier.jacobian_torque``, or the nominal model's by central differences), every gain
+   kept in its limits (eq. 18);
    eqs. 23–25 read k(k) = k*(k) + Δk(k); the torque is recomputed with the adapted gains;
 5. the law: ``"corrected"`` (default) is ``feedback.step_ahead_acceleration``,
    a = (v_c(k+1) - v(k)) / Ts, NOTES.md §4's correction in discrete time; ``"literal"`` is
@@ -65,25 +66,17 @@ Pose = tuple[float, float, float]
 
 
 def default_design(dt: float) -> GainDesign:
-    """The shipped pole placement: xi = 0.7, the tuned omega_n and k_y cap, lateral damping.
+    """The shipped pole placement, ``GainDesign()``, for a control period of ``dt``.
 
-    ``natural_frequency`` and the k_y cap (``gain_max[1]``) are chosen on the dev split of the
-    comparison (``baselines.comparison.scenarios.DEV_SCENARIOS``) by ``python -m
-    baselines.cognitive.tune``, which records the scenarios, the seeds and every candidate's
-    score in ``baselines/cognitive/data/tuning.json``. xi is inside NOTES.md §4's range; the k_x
-    cap stays above what eq. 20 gives at the paths' speeds, and the k_theta cap leaves room for
-    the lateral damping floor 2 xi sqrt(k_y) at the largest k_y cap the tuner tries.
+    There is one default design: :class:`~baselines.cognitive.feedback.GainDesign`'s defaults,
+    chosen on the dev split of the comparison (``baselines.comparison.scenarios.DEV_SCENARIOS``)
+    by ``python -m baselines.cognitive.tune``, which records the scenarios, the seeds and every
+    candidate's score in ``baselines/cognitive/data/tuning.json``.
 
     Args:
         dt: Ts [s].
     """
-    return GainDesign(
-        damping=0.7,
-        natural_frequency=1.0,
-        dt=dt,
-        gain_max=(4.0, 60.0, 12.0),
-        lateral_damping=True,
-    )
+    return dataclasses.replace(GainDesign(), dt=dt)
 
 
 def measured_pose(observation: np.ndarray, reference: Reference, k: int) -> Pose:
@@ -144,6 +137,25 @@ class _TaskPolicy:
         self.task: Task | None = None
         self.reference: Reference | None = None
 
+    @property
+    def _task(self) -> Task:
+        """The episode's task; raises if no episode has started."""
+        if self.task is None:
+            raise RuntimeError(
+                f"{type(self).__name__} has no task: call predict (or reset) at an episode start"
+            )
+        return self.task
+
+    @property
+    def _reference(self) -> Reference:
+        """The reference followed this episode; raises if no episode has started."""
+        if self.reference is None:
+            raise RuntimeError(
+                f"{type(self).__name__} has no reference: call predict (or reset) at an "
+                "episode start"
+            )
+        return self.reference
+
     def _read_task(self) -> Task:
         task = self.env.unwrapped.task  # type: ignore[attr-defined]
         if not isinstance(task, Task):
@@ -178,6 +190,12 @@ class _TaskPolicy:
             self.reset()
             self._started = True
         obs = np.asarray(observation, dtype=np.float64).reshape(-1)
+        if not np.all(np.isfinite(obs)):
+            bad = np.flatnonzero(~np.isfinite(obs)).tolist()
+            raise ValueError(
+                f"the observation must be finite, got non-finite entries at {bad}: "
+                f"{obs[bad].tolist()}"
+            )
         action = self._act(obs)
         self.k += 1
         return action, state
@@ -208,10 +226,10 @@ class BacksteppingPolicy(_TaskPolicy):
         self.lookahead = int(lookahead)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        assert self.task is not None and self.reference is not None
-        pose = measured_pose(obs, self.task.reference, self.k)
+        task = self._task
+        pose = measured_pose(obs, task.reference, self.k)
         ref_pose, v_r, w_r, a_r, alpha_r = _reference_sample(
-            self.reference, self.k + self.lookahead
+            self._reference, self.k + self.lookahead
         )
         error = feedback.robot_frame_error(pose, ref_pose)
         a_v, a_w, _, _ = feedback.acceleration_command(
@@ -220,10 +238,10 @@ class BacksteppingPolicy(_TaskPolicy):
             (v_r, w_r),
             (a_r, alpha_r),
             self.gains,
-            self.task.control_dt,
+            task.control_dt,
             "corrected",
         )
-        return _to_action(feedback.torque_command((a_v, a_w), self.task.robot), self.task.robot)
+        return _to_action(feedback.torque_command((a_v, a_w), task.robot), task.robot)
 
 
 @dataclasses.dataclass
@@ -240,10 +258,12 @@ class CognitivePolicy(_TaskPolicy):
         env: the environment; ``env.unwrapped.task`` is read at each episode start (privileged).
         law: ``"corrected"`` (default; the step-ahead form of NOTES.md §4's correction) or
             ``"literal"`` (eq. 13 as printed).
-        use_identifier: predict q(k+1) with the posture identifier (eqs. 4–6); otherwise with
-            the nominal robot model (``gym_cnc.dynamics.step``, no disturbance).
-        adapt_gains: add the gradient-descent Δk of eq. 22 (needs the identifier).
-        replan: re-plan the reference around obstacles by PSO (eqs. 30–38).
+        use_identifier: predict q(k+1) with the posture identifier (eqs. 4–6, adapted on line);
+            otherwise with the nominal robot model (``gym_cnc.dynamics.step``, no disturbance),
+            whose torque Jacobian eq. 22 then uses.
+        adapt_gains: add the gradient-descent Δk of eq. 22; otherwise Δk = 0.
+        replan: re-plan the reference around obstacles by PSO (eqs. 30–38); otherwise follow
+            the environment's reference.
         seed: seeds the PSO generator (one fresh ``numpy.random.Generator`` per episode).
         design: pole-placement settings (eqs. 19–21); default :func:`default_design`.
         iterations: passes of the torque ↔ prediction loop per step (>= 1).
@@ -283,7 +303,7 @@ class CognitivePolicy(_TaskPolicy):
             raise ValueError(f"iterations must be >= 1, got {iterations}")
         self.law: Law = law
         self.use_identifier = bool(use_identifier)
-        self.adapt_gains = bool(adapt_gains) and self.use_identifier
+        self.adapt_gains = bool(adapt_gains)
         self.replan = bool(replan)
         self.seed = int(seed)
         self.iterations = int(iterations)
@@ -304,24 +324,24 @@ class CognitivePolicy(_TaskPolicy):
     def reset(self) -> None:
         """Read the task, re-plan around its obstacles and reset the identifier and Δk."""
         super().reset()
-        assert self.task is not None
+        task = self._task
         if self._design is None:
-            self.design = default_design(self.task.control_dt)
+            self.design = default_design(task.control_dt)
         self.replan_result = None
         self.fallback_sample = None
-        polygons = [np.asarray(p) for p in self.task.obstacles.polygons]
+        polygons = [np.asarray(p) for p in task.obstacles.polygons]
         if self.replan and polygons:
             result = replan(
-                self.task.reference,
+                task.reference,
                 polygons,
                 self.planner,
                 np.random.default_rng(self.seed),
-                origin=self.task.initial_pose,
+                origin=task.initial_pose,
             )
             self.replan_result = result
             self.reference = result.reference
             if not result.ok:
-                self.reference, sample = stop_short(result, self.task.initial_pose)
+                self.reference, sample = stop_short(result, task.initial_pose)
                 self.fallback_sample = sample
                 where = (
                     f"at sample {sample} ({self.reference.x[sample]:.3f}, "
@@ -337,7 +357,7 @@ class CognitivePolicy(_TaskPolicy):
                 )
         self.delta_k = np.zeros(3)
         self._torque = (0.0, 0.0)
-        self._quadrature = dynamics.Quadrature.make(self.task.control_dt)
+        self._quadrature = dynamics.Quadrature.make(task.control_dt)
         if self._base_params is not None:
             self._ident = _IdentifierState(
                 self._base_params, ident.initial_context(self._base_params)
@@ -362,12 +382,42 @@ class CognitivePolicy(_TaskPolicy):
         if st is not None:
             q, _ = ident.forward(st.params, st.context, ident.make_inputs(torque, pose, velocity))
             return float(q[0]), float(q[1]), float(q[2])
-        assert self.task is not None and self._quadrature is not None
+        return self.nominal_prediction(pose, velocity, torque)
+
+    def nominal_prediction(
+        self, pose: Pose, velocity: tuple[float, float], torque: tuple[float, float]
+    ) -> Pose:
+        """q(k+1) of the nominal robot (no disturbance) for ``torque`` held over the period."""
+        if self._quadrature is None:
+            self._quadrature = dynamics.Quadrature.make(self._task.control_dt)
         state = (*pose, *velocity)
         x, y, theta, _, _ = dynamics.step(
-            state, torque, 0.0, self.task.robot, dynamics.Disturbance.off(), self._quadrature
+            state, torque, 0.0, self._task.robot, dynamics.Disturbance.off(), self._quadrature
         )
         return float(x), float(y), float(theta)
+
+    def _torque_jacobian(
+        self, pose: Pose, velocity: tuple[float, float], torque: tuple[float, float]
+    ) -> np.ndarray:
+        """(3, 2) ∂q_m(k+1)/∂(tau_L, tau_R) of the predictor, for eq. 22.
+
+        The identifier's is exact (``identifier.jacobian_torque``); the nominal model's is a
+        central difference with a step of 1e-6 N·m (the map is smooth in the torque).
+        """
+        st = self._ident
+        if st is not None:
+            inputs = ident.make_inputs(torque, pose, velocity)
+            return ident.jacobian_torque(st.params, st.context, inputs)
+        h = 1e-6
+        columns = []
+        for i in range(2):
+            step = np.eye(2)[i] * h
+            plus = self.nominal_prediction(pose, velocity, tuple(np.add(torque, step)))
+            minus = self.nominal_prediction(pose, velocity, tuple(np.subtract(torque, step)))
+            d = np.subtract(plus, minus)
+            d[2] = math.remainder(float(d[2]), 2.0 * math.pi)
+            columns.append(d / (2.0 * h))
+        return np.stack(columns, axis=1)
 
     def _accel(
         self,
@@ -377,9 +427,8 @@ class CognitivePolicy(_TaskPolicy):
         gains: tuple[float, float, float],
     ) -> tuple[float, float]:
         """The chosen law's acceleration command for an error predicted at k+1."""
-        assert self.task is not None
         v_r, w_r, a_r, alpha_r = ref
-        dt = self.task.control_dt
+        dt = self._task.control_dt
         if self.law == "corrected":
             command = feedback.backstepping_command(error, v_r, w_r, gains)
             return feedback.step_ahead_acceleration(command, velocity, dt)
@@ -402,26 +451,26 @@ class CognitivePolicy(_TaskPolicy):
         Returns:
             (torque [N·m], the last predicted pose, its error against ``target``).
         """
-        assert self.task is not None
+        robot = self._task.robot
         predicted = error = pose
         for _ in range(self.iterations):
             predicted = self._predict(pose, velocity, torque)
             error = feedback.robot_frame_error(predicted, target)
-            torque = feedback.torque_command(
-                self._accel(error, velocity, ref, gains), self.task.robot
-            )
+            torque = feedback.torque_command(self._accel(error, velocity, ref, gains), robot)
         return torque, predicted, error
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        assert self.task is not None and self.reference is not None
-        robot = self.task.robot
-        dt = self.task.control_dt
-        pose = measured_pose(obs, self.task.reference, self.k)
+        task = self._task
+        robot = task.robot
+        dt = task.control_dt
+        pose = measured_pose(obs, task.reference, self.k)
+        if not all(math.isfinite(q) for q in pose):
+            raise ValueError(f"the pose rebuilt from the observation is not finite: {pose}")
         velocity = (float(obs[6]), float(obs[7]))
         self._advance_identifier(pose)
 
         # The step-ahead target: the (re-planned) reference at the next sample.
-        target, v_r, w_r, a_r, alpha_r = _reference_sample(self.reference, self.k + 1)
+        target, v_r, w_r, a_r, alpha_r = _reference_sample(self._reference, self.k + 1)
         ref = (v_r, w_r, a_r, alpha_r)
         k_star = np.array(feedback.pole_placement_gains(v_r, w_r, self.design))
         lo = self.design.gain_min
@@ -433,11 +482,10 @@ class CognitivePolicy(_TaskPolicy):
         )
 
         st = self._ident
-        if st is not None and self.adapt_gains:
-            inputs = ident.make_inputs(torque, pose, velocity)
+        if self.adapt_gains:
             pe = np.array(target) - np.array(predicted)
             pe[2] = math.remainder(float(pe[2]), 2.0 * math.pi)
-            jac = ident.jacobian_torque(st.params, st.context, inputs)
+            jac = self._torque_jacobian(pose, velocity, torque)
             e_dot = feedback.error_rate(error, velocity[0], velocity[1], v_r, w_r)
             law: feedback.GradientLaw = "step-ahead" if self.law == "corrected" else "literal"
             grad = feedback.gain_gradient(error, e_dot, v_r, pe, jac, robot, dt, law)

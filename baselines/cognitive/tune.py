@@ -1,20 +1,21 @@
 """``python -m baselines.cognitive.tune``: choose the cognitive controller's defaults on dev.
 
 The tuned settings are the planner's ``inflate``, ``extend`` and ``smoothness``
-(``planner.PlannerParams``) and the pole placement's ``natural_frequency`` and k_y cap
-(``policy.default_design``); everything else stays as shipped. Only dev scenarios
-(``baselines.comparison.scenarios``) are used, and the tuner refuses any other: the test split
-is scored by ``python -m baselines.compare`` and never looked at here.
+(``planner.PlannerParams``) and the gain design's ``placement``, ``lateral_damping``,
+``natural_frequency`` and k_y cap (``feedback.GainDesign``); everything else stays as shipped.
+Only dev scenarios (``baselines.comparison.scenarios``) are used, and the tuner refuses any
+other: the test split is scored by ``python -m baselines.compare`` and never looked at here.
 
 **Search.** A block-coordinate search over a grid, in two blocks: the planner
-(inflate × extend × smoothness, a full product) and the controller (natural frequency × k_y
-cap, a full product). It starts from the centre of the grid (the middle value of each list, the
-later of two) and evaluates that first. Then it runs the blocks in turn, each over the full
-product of its own lists with the other settings held at the best candidate so far, until the
-best is unchanged by a pass over every block (a block-wise optimum of the grid) or ``rounds``
-passes over all blocks are done. Candidates are never evaluated twice: with the default grid and
-rounds a run evaluates 33 candidates (27 + 6, less the repeated centre) when the controller
-block keeps the best, at most 63 otherwise.
+(inflate × extend × smoothness, a full product) and the controller (placement × lateral
+damping floor × natural frequency × k_y cap, a full product). It starts from the centre of the
+grid (the middle value of each list, the later of two) and evaluates that first. Then it runs
+the blocks in turn, each over the full product of its own lists with the other settings held at
+the best candidate so far, until the best is unchanged by a pass over every block (a block-wise
+optimum of the grid) or ``rounds`` passes over all blocks are done. Candidates are never
+evaluated twice: with the default grid and rounds a run evaluates 62 candidates (27 + 36, less
+the repeated centre) when the controller block keeps the best, at most 124 otherwise. A grid of
+one value holds a setting fixed.
 
 **Score.** Each candidate runs ``CognitivePolicy(env, law="corrected", seed=E, design=...,
 planner=...)`` for the first ``episodes`` episode seeds E of every scenario (E is the
@@ -58,7 +59,7 @@ from typing import Any, NamedTuple
 from tqdm import tqdm
 
 from baselines import files
-from baselines.cognitive.feedback import GainDesign
+from baselines.cognitive.feedback import PLACEMENTS, GainDesign, Placement
 from baselines.cognitive.planner import PlannerParams
 from baselines.cognitive.policy import CognitivePolicy, default_design
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, select_scenarios
@@ -70,11 +71,19 @@ DOC_BEGIN = "<!-- tune:begin -->"
 DOC_END = "<!-- tune:end -->"
 PROG = "python -m baselines.cognitive.tune"
 
-TUNED = ("inflate", "extend", "smoothness", "natural_frequency", "k_y_max")
+TUNED = (
+    "inflate",
+    "extend",
+    "smoothness",
+    "placement",
+    "lateral_damping",
+    "natural_frequency",
+    "k_y_max",
+)
 # The search's blocks: each is searched as the full product of its fields' lists.
 BLOCKS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("planner", ("inflate", "extend", "smoothness")),
-    ("controller", ("natural_frequency", "k_y_max")),
+    ("controller", ("placement", "lateral_damping", "natural_frequency", "k_y_max")),
 )
 
 
@@ -86,6 +95,8 @@ class Candidate:
         inflate: ``PlannerParams.inflate``, the obstacle margin [m].
         extend: ``PlannerParams.extend``, samples added on each side of a detour window.
         smoothness: ``PlannerParams.smoothness``, weight of the detour's turning term [m/rad²].
+        placement: ``GainDesign.placement``: ``"exact"``, ``"derived"`` or ``"printed"``.
+        lateral_damping: ``GainDesign.lateral_damping``, the floor k_theta >= 2 xi sqrt(k_y).
         natural_frequency: ``GainDesign.natural_frequency``, omega_n of eq. 19 [rad/s].
         k_y_max: the upper limit of k_y, ``GainDesign.gain_max[1]`` (eq. 18).
     """
@@ -93,6 +104,8 @@ class Candidate:
     inflate: float
     extend: int
     smoothness: float
+    placement: Placement
+    lateral_damping: bool
     natural_frequency: float
     k_y_max: float
 
@@ -101,11 +114,12 @@ class Candidate:
         if not (math.isfinite(self.inflate) and self.inflate >= 0):
             raise ValueError(f"inflate must be a finite margin >= 0 [m], got {self.inflate!r}")
         self.planner()
-        design = self.design(0.5)
-        if not self.k_y_max > design.gain_min:
-            raise ValueError(
-                f"k_y_max must be > gain_min = {design.gain_min}, got {self.k_y_max!r}"
-            )
+        gain_min = GainDesign().gain_min
+        if not self.k_y_max > gain_min:
+            raise ValueError(f"k_y_max must be > gain_min = {gain_min}, got {self.k_y_max!r}")
+        if not isinstance(self.lateral_damping, bool):
+            raise ValueError(f"lateral_damping must be a bool, got {self.lateral_damping!r}")
+        self.design(0.5)
 
     def planner(self) -> PlannerParams:
         """The shipped ``PlannerParams`` with this candidate's planner settings."""
@@ -117,16 +131,18 @@ class Candidate:
         )
 
     def design(self, dt: float) -> GainDesign:
-        """The shipped ``default_design(dt)`` with this candidate's omega_n and k_y cap."""
+        """The shipped ``default_design(dt)`` with this candidate's design settings."""
         base = default_design(dt)
         k_x_max, _, k_theta_max = base.gain_max
         return dataclasses.replace(
             base,
+            placement=self.placement,
+            lateral_damping=bool(self.lateral_damping),
             natural_frequency=float(self.natural_frequency),
             gain_max=(k_x_max, float(self.k_y_max), k_theta_max),
         )
 
-    def settings(self) -> dict[str, float | int]:
+    def settings(self) -> dict[str, float | int | str | bool]:
         """The tuned values by name."""
         return {name: getattr(self, name) for name in TUNED}
 
@@ -138,6 +154,8 @@ def shipped() -> Candidate:
         inflate=planner.inflate,
         extend=planner.extend,
         smoothness=planner.smoothness,
+        placement=design.placement,
+        lateral_damping=design.lateral_damping,
         natural_frequency=design.natural_frequency,
         k_y_max=design.gain_max[1],
     )
@@ -356,9 +374,13 @@ class Args:
     """Grid of ``PlannerParams.extend`` [samples]."""
     smoothness: tuple[float, ...] = (0.1, 0.3, 1.0)
     """Grid of ``PlannerParams.smoothness`` [m/rad²]."""
+    placement: tuple[Placement, ...] = ("derived", "exact")
+    """Grid of ``GainDesign.placement``."""
+    lateral_damping: tuple[bool, ...] = (True, False)
+    """Grid of ``GainDesign.lateral_damping``."""
     natural_frequency: tuple[float, ...] = (0.6, 0.8, 1.0)
     """Grid of the pole placement's omega_n [rad/s]."""
-    k_y_max: tuple[float, ...] = (30.0, 60.0)
+    k_y_max: tuple[float, ...] = (30.0, 60.0, 120.0)
     """Grid of the k_y cap."""
     rounds: int = 2
     """At most this many passes over every block of the search."""
@@ -396,15 +418,22 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "inflate": "PlannerParams.inflate values [m]",
         "extend": "PlannerParams.extend values [samples]",
         "smoothness": "PlannerParams.smoothness values [m/rad²]",
+        "placement": f"GainDesign.placement values ({', '.join(PLACEMENTS)})",
+        "lateral_damping": "GainDesign.lateral_damping values (on, off)",
         "natural_frequency": "pole placement omega_n values [rad/s]",
         "k_y_max": "k_y cap values",
+    }
+    types: dict[str, Callable[[str], Any]] = {
+        "extend": int,
+        "placement": str,
+        "lateral_damping": _on_off,
     }
     for name, text in grids.items():
         parser.add_argument(
             f"--{name.replace('_', '-')}",
             dest=name,
             nargs="+",
-            type=int if name == "extend" else float,
+            type=types.get(name, float),
             default=getattr(default, name),
             help=text,
         )
@@ -427,7 +456,16 @@ def parse_args(argv: list[str] | None = None) -> Args:
     return Args(**ns)
 
 
+def _on_off(text: str) -> bool:
+    """``on`` / ``off`` on the command line."""
+    if text not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
+    return text == "on"
+
+
 def _format(value: Any) -> str:
+    if isinstance(value, bool):
+        return "on" if value else "off"
     if isinstance(value, tuple):
         return " ".join(_format(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)
@@ -477,7 +515,8 @@ def _worst_clearance(e: Evaluation) -> float:
 
 def _settings_cells(c: Candidate) -> str:
     return (
-        f"{c.inflate:g} | {c.extend} | {c.smoothness:g} | {c.natural_frequency:g} | {c.k_y_max:g}"
+        f"{c.inflate:g} | {c.extend} | {c.smoothness:g} | {c.placement} | "
+        f"{_format(c.lateral_damping)} | {c.natural_frequency:g} | {c.k_y_max:g}"
     )
 
 
@@ -506,9 +545,9 @@ def doc_lines(
         "or leaving the arena), mean MSE x + MSE y over the completed episodes [m²], their mean "
         "MSE θ [rad²], all against the environment's reference.",
         "",
-        "| rank | inflate [m] | extend | smoothness [m/rad²] | ω_n [rad/s] | k_y cap "
-        "| not completed | MSE x + y | MSE θ | min clearance [m] | |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rank | inflate [m] | extend | smoothness [m/rad²] | placement | lateral floor "
+        "| ω_n [rad/s] | k_y cap | not completed | MSE x + y | MSE θ | min clearance [m] | |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for i in shown:
         e = evaluated[i]

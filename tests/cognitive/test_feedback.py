@@ -22,8 +22,20 @@ def test_poles_match_eq_19() -> None:
     assert np.angle(-z2) == pytest.approx(math.sqrt(1 - 0.49) * 0.5)
 
 
+WIDE = (1e9, 1e9, 1e9)  # gain limits that never bind
+# Eqs. 20–21 in the derived form, no lateral damping floor, no binding limit.
+PLAIN_DERIVED = fb.GainDesign(
+    damping=0.7,
+    natural_frequency=1.0,
+    dt=0.5,
+    placement="derived",
+    lateral_damping=False,
+    gain_max=WIDE,
+)
+
+
 def test_gains_match_eqs_20_21_on_known_values() -> None:
-    design = fb.GainDesign(damping=0.7, natural_frequency=1.0, dt=0.5, gain_max=(1e9, 1e9, 1e9))
+    design = PLAIN_DERIVED
     z1, z2, z3 = design.poles()
     s = (z1 + z2 + z3).real
     p = (z1 * z2 + z1 * z3 + z2 * z3).real
@@ -38,13 +50,94 @@ def test_gains_match_eqs_20_21_on_known_values() -> None:
 
 
 def test_printed_form_differs_and_gains_stay_positive() -> None:
-    derived = fb.pole_placement_gains(0.18, 0.5, fb.GainDesign())
-    printed = fb.pole_placement_gains(0.18, 0.5, fb.GainDesign(form="printed"))
+    derived = fb.pole_placement_gains(0.18, 0.5, fb.GainDesign(placement="derived"))
+    printed = fb.pole_placement_gains(0.18, 0.5, fb.GainDesign(placement="printed"))
     assert derived[1] != printed[1]
-    for v in (0.0, 0.01, 0.1, 0.3):
-        for w in (-3.0, 0.0, 0.95, 3.0):
-            gains = fb.pole_placement_gains(v, w, fb.GainDesign())
-            assert all(g > 0 for g in gains)
+    for placement in fb.PLACEMENTS:
+        design = fb.GainDesign(placement=placement)
+        for v in (-0.2, 0.0, 0.01, 0.1, 0.3):
+            for w in (-3.0, 0.0, 0.5, 0.95, 3.0):
+                gains = fb.pole_placement_gains(v, w, design)
+                assert all(
+                    design.gain_min <= g <= m for g, m in zip(gains, design.gain_max, strict=True)
+                )
+    with pytest.raises(ValueError, match="placement"):
+        fb.GainDesign(placement="other")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="gain_max"):
+        fb.GainDesign(gain_max=(4.0, 0.01, 20.0))
+
+
+def _matched(poles: np.ndarray, desired: tuple[complex, ...]) -> float:
+    """The largest distance from a desired pole to the nearest achieved one."""
+    return max(float(np.min(np.abs(poles - d))) for d in desired)
+
+
+# Both paper paths: the lemniscate has v_r in 0.066–0.268 m/s and |omega_r| <= 0.95 rad/s, the
+# square v_r in 0.088–0.125 m/s and omega_r in 0–2 rad/s (its corners).
+GRID_V = np.linspace(0.05, 0.3, 11)
+GRID_W = np.linspace(-2.0, 2.0, 41)
+
+
+@pytest.mark.parametrize("natural_frequency", [0.6, 0.8, 1.0, 1.5])
+def test_exact_placement_places_every_pole(natural_frequency: float) -> None:
+    design = fb.GainDesign(
+        natural_frequency=natural_frequency, placement="exact", lateral_damping=False, gain_max=WIDE
+    )
+    desired = design.desired_poles()
+    for v in GRID_V:
+        for w in GRID_W:
+            gains = fb.exact_gains(v, w, desired, design.dt)
+            assert _matched(fb.closed_loop_poles(v, w, gains, design.dt), desired) < 1e-9
+            if min(gains) > design.gain_min:  # inside the limits the policy's gains are these
+                assert fb.pole_placement_gains(v, w, design) == gains
+    # omega_r = 0 decouples e_x: k_x places the real pole, the lateral loop the complex pair.
+    kx, ky, kth = fb.exact_gains(0.1, 0.0, desired, 0.5)
+    lam = [(p - 1) / 0.5 for p in desired]
+    assert kx == pytest.approx(-lam[0].real)
+    assert kth * 0.1 == pytest.approx(-(lam[1] + lam[2]).real)
+    assert ky * 0.01 == pytest.approx((lam[1] * lam[2]).real)
+
+
+def test_eqs_20_21_leave_the_determinant_free() -> None:
+    """docs/controller.md §4: v_r = 0.178 m/s, omega_r = 0, xi = 0.7, omega_n = 0.8 rad/s."""
+    v, w = 0.178, 0.0
+    for placement in ("derived", "printed"):
+        design = fb.GainDesign(
+            natural_frequency=0.8, placement=placement, lateral_damping=False, gain_max=WIDE
+        )
+        desired = np.array(design.desired_poles())
+        poles = fb.closed_loop_poles(v, w, fb.pole_placement_gains(v, w, design), 0.5)
+        # The trace matches (so does the second coefficient for "derived"), the product not.
+        assert np.sum(poles).real == pytest.approx(np.sum(desired).real)
+        assert abs(np.prod(poles) - np.prod(desired)) > 0.05
+        assert max(abs(poles)) > 1.0  # unstable
+    design = fb.GainDesign(
+        natural_frequency=0.8, placement="derived", lateral_damping=False, gain_max=WIDE
+    )
+    poles = fb.closed_loop_poles(v, w, fb.pole_placement_gains(v, w, design), 0.5)
+    np.testing.assert_allclose(np.poly(poles)[:3], np.poly(design.desired_poles())[:3].real)
+    np.testing.assert_allclose(poles, [0.169 + 0j, 0.926 - 0.478j, 0.926 + 0.478j], atol=1e-3)
+    np.testing.assert_allclose(
+        np.sort_complex(np.array(design.desired_poles())),
+        [0.571 + 0j, 0.725 - 0.213j, 0.725 + 0.213j],
+        atol=1e-3,
+    )
+    # The lateral damping floor brings them back inside the unit circle.
+    floored = dataclasses.replace(design, lateral_damping=True)
+    assert max(abs(fb.closed_loop_poles(v, w, fb.pole_placement_gains(v, w, floored), 0.5))) < 1
+
+
+def test_exact_gains_singular_cases() -> None:
+    design = fb.GainDesign(placement="exact", lateral_damping=False)
+    desired = design.desired_poles()
+    with pytest.raises(ValueError, match="v_ref"):
+        fb.exact_gains(0.0, 0.3, desired, 0.5)
+    with pytest.raises(ValueError, match="conjugate"):
+        fb.exact_gains(0.1, 0.3, (0.5, 0.6 + 0.1j, 0.6 + 0.1j), 0.5)
+    # Below v_floor (and backwards) the design is that of v_floor.
+    at_floor = fb.pole_placement_gains(design.v_floor, 0.3, design)
+    for v in (0.0, 0.01, -0.01, -design.v_floor):
+        assert fb.pole_placement_gains(v, 0.3, design) == at_floor
 
 
 def test_robot_frame_error_eq_10() -> None:
@@ -54,6 +147,34 @@ def test_robot_frame_error_eq_10() -> None:
 
 def test_zero_error_gives_the_reference_velocity() -> None:
     assert fb.backstepping_command((0.0, 0.0, 0.0), 0.2, 0.4, (1, 2, 3)) == (0.2, 0.4)
+
+
+def test_error_rate_is_the_derivative_of_eq_10() -> None:
+    """Robot and reference on circular arcs (closed form): d/dt of eq. 10 is eq. 11."""
+
+    def arc(q0: tuple[float, ...], v: float, w: float, t: float) -> tuple[float, float, float]:
+        x, y, th = q0
+        return (
+            x + v / w * (math.sin(th + w * t) - math.sin(th)),
+            y - v / w * (math.cos(th + w * t) - math.cos(th)),
+            th + w * t,
+        )
+
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    for _ in range(20):
+        robot0, ref0 = tuple(rng.uniform(-1, 1, 3)), tuple(rng.uniform(-1, 1, 3))
+        v, w, v_r, w_r = rng.uniform(0.05, 0.3), rng.uniform(0.1, 1), *rng.uniform(0.1, 1, 2)
+        t = rng.uniform(0, 2)
+        error = [
+            np.array(fb.robot_frame_error(arc(robot0, v, w, s), arc(ref0, v_r, w_r, s)))
+            for s in (t - h, t, t + h)
+        ]
+        numeric = (error[2] - error[0]) / (2 * h)
+        expected = fb.error_rate(tuple(error[1]), v, w, v_r, w_r)  # type: ignore[arg-type]
+        np.testing.assert_allclose(expected, numeric, atol=1e-7)
+    # A robot on the reference point, heading along it, at the reference's velocity: no change.
+    assert fb.error_rate((0.0, 0.0, 0.0), 0.2, 0.5, 0.2, 0.5) == (0.0, 0.0, 0.0)
 
 
 def test_lyapunov_function_decreases_eq_17() -> None:
@@ -92,7 +213,7 @@ def test_literal_and_corrected_laws() -> None:
 
 def test_lateral_damping_floor() -> None:
     """k_theta >= 2 xi sqrt(k_y) before the cap: the lateral loop gets the poles' damping xi."""
-    plain = fb.GainDesign(damping=0.7, natural_frequency=1.0, dt=0.5, gain_max=(1e9, 1e9, 1e9))
+    plain = PLAIN_DERIVED
     damped = dataclasses.replace(plain, lateral_damping=True)
     kx, ky, kth = fb.pole_placement_gains(0.18, 0.5, damped)
     assert (kx, ky) == fb.pole_placement_gains(0.18, 0.5, plain)[:2]  # only k_theta moves

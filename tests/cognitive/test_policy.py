@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401
+from baselines.cognitive.feedback import pole_placement_gains
 from baselines.cognitive.planner import PlannerParams
 from baselines.policies import make_policy
+from gym_cnc import dynamics
 from gym_cnc.evaluation import metrics, rollout
 from gym_cnc.geometry import rectangle
 
@@ -168,3 +170,104 @@ def test_episode_start_resets() -> None:
     first = rollout(env, policy, seed=0).actions
     second = rollout(env, policy, seed=0).actions
     np.testing.assert_array_equal(first, second)
+
+
+# Each ablation and the one switch of CognitivePolicy it turns off.
+ABLATIONS = {
+    "cognitive-no-identifier": "use_identifier",
+    "cognitive-no-adaptation": "adapt_gains",
+    "cognitive-no-replan": "replan",
+}
+
+
+def _steps(env: gym.Env[Any, Any], policy: Any, seed: int = 0) -> list[dict[str, Any]]:
+    """Roll one episode, recording the policy's state after every step."""
+    obs, _ = env.reset(seed=seed)
+    records, start, done = [], True, False
+    while not done:
+        action, _ = policy.predict(obs, episode_start=start)
+        start = False
+        records.append({"delta_k": policy.delta_k.copy(), "gains": policy.gains, "k": policy.k})
+        obs, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+    return records
+
+
+@pytest.mark.parametrize("name", sorted(ABLATIONS))
+def test_ablation_runs_an_episode_with_cognitive_settings(name: str) -> None:
+    env = gym.make("gym_cnc/LemniscateObstacle-v0")
+    policy = make_policy(name, env)
+    full = make_policy("cognitive", env)
+    episode = rollout(env, policy, seed=0)
+    assert np.all(np.isfinite(episode.actions))
+    # Only the one without re-planning drives into the obstacle (early on this path).
+    assert episode.truncated == (name != "cognitive-no-replan")
+    # The same law, gains and look-ahead: only the removed part's switch differs.
+    same = ("law", "design", "iterations", "eta", "identifier_lr", "planner", "seed")
+    assert all(getattr(policy, a) == getattr(full, a) for a in same)
+    switches = ("use_identifier", "adapt_gains", "replan")
+    changed = [a for a in switches if getattr(policy, a) != getattr(full, a)]
+    assert changed == [ABLATIONS[name]]
+    with pytest.raises(ValueError, match="fixes"):
+        make_policy(name, env, **{changed[0]: True})
+
+
+def test_no_replan_follows_the_env_reference_into_the_obstacle() -> None:
+    env = gym.make("gym_cnc/LemniscateObstacle-v0")
+    policy = make_policy("cognitive-no-replan", env)
+    m = metrics(rollout(env, policy, seed=0), policy.reference)
+    assert policy.reference is env.unwrapped.task.reference  # type: ignore[attr-defined]
+    assert policy.replan_result is None
+    assert m["collided"] == 1.0
+    # Without obstacles there is nothing to re-plan: it is cognitive, action for action.
+    env = gym.make("gym_cnc/Lemniscate-v0")
+    np.testing.assert_array_equal(
+        rollout(env, make_policy("cognitive-no-replan", env), seed=0).actions,
+        rollout(env, make_policy("cognitive", env), seed=0).actions,
+    )
+
+
+def test_no_adaptation_keeps_delta_k_zero() -> None:
+    env = gym.make("gym_cnc/Square-v0")
+    policy = make_policy("cognitive-no-adaptation", env)
+    for record in _steps(env, policy):
+        assert np.all(record["delta_k"] == 0.0)
+        ref = policy.reference
+        assert ref is not None
+        k = min(record["k"], ref.num_samples - 1)  # the step-ahead sample, k + 1 before the step
+        expected = pole_placement_gains(float(ref.v[k]), float(ref.omega[k]), policy.design)
+        assert record["gains"] == pytest.approx(expected)
+    full = make_policy("cognitive", env)
+    assert any(np.any(r["delta_k"] != 0.0) for r in _steps(env, full))
+
+
+def test_no_identifier_predicts_with_the_nominal_model() -> None:
+    env = gym.make("gym_cnc/Square-v0")
+    policy = make_policy("cognitive-no-identifier", env)
+    records = _steps(env, policy)
+    assert policy._ident is None
+    pose, velocity, torque = (0.1, -0.2, 0.3), (0.12, 0.4), (0.05, -0.02)
+    state = (*pose, *velocity)
+    expected = dynamics.step(
+        state,
+        torque,
+        0.0,
+        env.unwrapped.task.robot,  # type: ignore[attr-defined]
+        dynamics.Disturbance.off(),
+        dynamics.Quadrature.make(0.5),
+    )[:3]
+    assert policy._predict(pose, velocity, torque) == pytest.approx(expected, abs=1e-15)
+    # Eq. 22 stays on, through the nominal model's torque Jacobian.
+    assert any(np.any(r["delta_k"] != 0.0) for r in records)
+
+
+def test_non_finite_observation_is_rejected() -> None:
+    env = gym.make("gym_cnc/Lemniscate-v0")
+    obs, _ = env.reset(seed=0)
+    for name in ("cognitive", "backstepping"):
+        policy = make_policy(name, env)
+        for bad in (np.nan, np.inf):
+            broken = obs.copy()
+            broken[1] = bad
+            with pytest.raises(ValueError, match="observation must be finite"):
+                policy.predict(broken, episode_start=True)

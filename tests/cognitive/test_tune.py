@@ -12,6 +12,7 @@ import pytest
 
 from baselines import files
 from baselines.cognitive import tune
+from baselines.cognitive.feedback import GainDesign
 from baselines.cognitive.planner import PlannerParams
 from baselines.cognitive.policy import default_design
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, TEST_SCENARIOS
@@ -32,9 +33,13 @@ def test_defaults_are_the_chosen_candidate() -> None:
     assert planner.inflate == chosen["inflate"]
     assert planner.extend == chosen["extend"]
     assert planner.smoothness == chosen["smoothness"]
+    assert design.placement == chosen["placement"]
+    assert design.lateral_damping == chosen["lateral_damping"]
     assert design.natural_frequency == chosen["natural_frequency"]
     assert design.gain_max[1] == chosen["k_y_max"]
     assert tune.shipped() == tune.Candidate(**chosen)
+    # One default design: GainDesign's defaults are what default_design gives (Ts aside).
+    assert design == GainDesign() and default_design(0.25) == GainDesign(dt=0.25)
 
 
 def test_tuning_used_only_dev_scenarios() -> None:
@@ -97,14 +102,16 @@ def test_search_is_block_coordinate() -> None:
         "inflate": (0.08, 0.1, 0.12),
         "extend": (4, 8, 12),
         "smoothness": (0.1, 0.3, 1.0),
+        "placement": ("derived", "exact"),
+        "lateral_damping": (True, False),
         "natural_frequency": (0.6, 0.8, 1.0),
         "k_y_max": (30.0, 60.0),
     }
-    target = tune.Candidate(0.12, 4, 1.0, 0.6, 30.0)
+    target = tune.Candidate(0.12, 4, 1.0, "derived", True, 0.6, 30.0)
 
     def distance(c: tune.Candidate) -> float:
         pairs = zip(c.settings().values(), target.settings().values(), strict=True)
-        return sum(abs(a - b) for a, b in pairs)
+        return sum(float(a != b) if isinstance(a, str) else abs(a - b) for a, b in pairs)
 
     def run(candidates: list[tune.Candidate]) -> list[tune.Evaluation]:
         return [tune.Evaluation(c, tune.Score(0, distance(c), 0.0), {}) for c in candidates]
@@ -112,10 +119,10 @@ def test_search_is_block_coordinate() -> None:
     evaluated, passes = tune.search(grid, 2, run)
     candidates = [e.candidate for e in evaluated]
     assert len(set(candidates)) == len(candidates)
-    assert candidates[0] == tune.Candidate(0.1, 8, 0.3, 0.8, 60.0)  # the centre first
+    assert candidates[0] == tune.Candidate(0.1, 8, 0.3, "exact", False, 0.8, 60.0)  # the centre
     assert candidates[passes[-1]["best"]] == target
     assert [p["block"] for p in passes] == ["planner", "controller", "planner"]
-    assert len(candidates) == 1 + 26 + 5 + 26
+    assert len(candidates) == 1 + 26 + 23 + 26
 
 
 def _tiny_args(tmp_path: Path, name: str, workers: int) -> tune.Args:
@@ -127,6 +134,8 @@ def _tiny_args(tmp_path: Path, name: str, workers: int) -> tune.Args:
         inflate=(0.1,),
         extend=(8,),
         smoothness=(0.3,),
+        placement=("exact",),
+        lateral_damping=(False,),
         natural_frequency=(0.8, 1.0),
         k_y_max=(60.0,),
         workers=workers,
@@ -187,3 +196,10 @@ def test_command_line_round_trip() -> None:
     assert args.extend == (4, 8) and args.workers == 1
     assert tune.command_line(args) == f"{tune.PROG} --episodes 1 --extend 4 8"
     assert tune.parse_args(["--no-doc"]).doc is None
+    args = tune.parse_args(["--placement", "printed", "exact", "--lateral-damping", "on"])
+    assert args.placement == ("printed", "exact") and args.lateral_damping == (True,)
+    assert tune.command_line(args) == (
+        f"{tune.PROG} --placement printed exact --lateral-damping on"
+    )
+    with pytest.raises(ValueError, match="placement"):
+        tune.Candidate(0.1, 8, 0.3, "other", False, 0.8, 60.0)  # type: ignore[arg-type]
