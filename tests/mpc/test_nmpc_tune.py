@@ -1,0 +1,64 @@
+"""The nmpc tuner: dev only, its record is what NMPCOptions defaults to, its files are written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from baselines.mpc import tune
+from baselines.mpc.nmpc import NMPCOptions
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_defaults_are_the_tuned_choice() -> None:
+    record = json.loads((ROOT / tune.DEFAULT_OUT).read_text(encoding="utf-8"))
+    defaults = NMPCOptions()
+    assert record["chosen"] == {name: getattr(defaults, name) for name in tune.TUNED}
+    assert all(name.startswith("dev-") for name in record["scenarios"])
+    # The shipped record is the tuner's full default grid on every dev scenario.
+    grid = tune.Args()
+    assert record["grid"] == {name: list(getattr(grid, name)) for name in tune.TUNED}
+    assert record["scenarios"] == list(grid.scenarios)
+    assert record["command"] == tune.PROG
+
+
+def test_the_doc_block_is_the_record() -> None:
+    record = json.loads((ROOT / tune.DEFAULT_OUT).read_text(encoding="utf-8"))
+    text = (ROOT / tune.DEFAULT_DOC).read_text(encoding="utf-8").split("\n")
+    first, last = text.index(tune.DOC_BEGIN), text.index(tune.DOC_END)
+    assert text[first + 1 : last] == tune.doc_lines(record)
+
+
+def test_refuses_a_test_scenario(tmp_path: Path) -> None:
+    args = tune.Args(scenarios=("lemniscate",), out=str(tmp_path / "t.json"), doc=None)
+    with pytest.raises(ValueError, match="'lemniscate' is in the 'test' split"):
+        tune.main(args)
+    assert not (tmp_path / "t.json").exists()
+
+
+def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"before\n{tune.DOC_BEGIN}\nold\n{tune.DOC_END}\nafter\n", encoding="utf-8")
+    args = tune.Args(
+        horizon=(4, 6),
+        heading_weight=(0.1,),
+        inflation=(0.03,),
+        scenarios=("dev-square-obstacle-early",),
+        episodes=1,
+        workers=1,
+        out=str(tmp_path / "t.json"),
+        doc=str(doc),
+        progress=False,
+    )
+    record = tune.main(args)
+    assert [c["settings"]["horizon"] for c in record["candidates"]] == [4, 6]
+    best = min(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
+    assert record["chosen"] == best["settings"]
+    assert json.loads((tmp_path / "t.json").read_text(encoding="utf-8")) == record
+    lines = doc.read_text(encoding="utf-8").split("\n")
+    assert lines[0] == "before" and lines[-2] == "after"
+    assert lines[2 : lines.index(tune.DOC_END)] == tune.doc_lines(record)
+    assert "--horizon 4 6" in record["command"]
