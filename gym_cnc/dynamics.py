@@ -148,6 +148,9 @@ class Disturbance:
                 f"Disturbance.mode must be one of {DISTURBANCE_MODES}, got {self.mode!r}"
             )
         try:
+            # A set or a mapping iterates in an order of its own: not two ordered numbers.
+            if isinstance(self.amplitude, (str, bytes, set, frozenset, dict)):
+                raise TypeError(type(self.amplitude).__name__)
             items = tuple(self.amplitude)
         except TypeError as error:
             raise TypeError(

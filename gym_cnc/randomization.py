@@ -61,7 +61,8 @@ DRAWS_PER_EPISODE = 5  # u[0] phase, u[1] amplitude scale, u[2:5] start offset (
 
 def _finite_numbers(name: str, value: Any, count: int, what: str) -> tuple[float, ...]:
     """``value`` as ``count`` plain floats, with an error naming ``name`` otherwise."""
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+    # A set or a mapping iterates in an order of its own (a set's start offset was shuffled).
+    if isinstance(value, (str, bytes, set, frozenset, Mapping)) or not hasattr(value, "__iter__"):
         raise TypeError(
             f"EpisodeRandomization.{name} must be {count} numbers ({what}), got {value!r}"
         )

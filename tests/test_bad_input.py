@@ -161,6 +161,16 @@ def test_initial_pose_must_be_three_numbers(pose: Any) -> None:
         TrackingEnv(initial_pose=pose)
 
 
+def test_unordered_collections_are_not_number_pairs() -> None:
+    # A set's iteration order would decide which number is which.
+    with pytest.raises(TypeError, match=r"Disturbance\.amplitude must be two numbers"):
+        TrackingEnv(disturbance={"amplitude": {0.01, 0.02}})
+    with pytest.raises(TypeError, match=r"EpisodeRandomization\.start_offset"):
+        TrackingEnv(randomize={"start_offset": {0.0, 0.1, 0.2}})
+    with pytest.raises(ValueError, match=r"obstacles\[0\]\.center"):
+        TrackingEnv(obstacles=[{"type": "rectangle", "center": {3.0, 4.0}, "size": [0.1, 0.1]}])
+
+
 def test_integer_arguments_are_not_truncated() -> None:
     with pytest.raises(ValueError, match=r"preview_steps\[0\] must be an integer >= 1, got 1\.5"):
         TrackingEnv(preview_steps=[1.5])
@@ -358,10 +368,19 @@ def test_a_scenario_file_that_is_not_utf8_is_named(tmp_path: Path, content: byte
 
 
 def test_gym_make_with_the_module_prefix_imports_the_package() -> None:
-    # "gym_cnc:gym_cnc/Lemniscate-v0" imports gym_cnc itself, so it works without the import.
-    env = gym.make("gym_cnc:gym_cnc/Lemniscate-v0")
-    assert env.spec is not None and env.spec.id == "gym_cnc/Lemniscate-v0"
-    assert env.reset(seed=0)[0].shape == (21,)
+    # "gym_cnc:gym_cnc/Lemniscate-v0" imports gym_cnc itself, so it works without the import
+    # (in a fresh interpreter: this one has imported gym_cnc already).
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, sys\n"
+        "env = gym.make('gym_cnc:gym_cnc/Lemniscate-v0')\n"
+        "assert 'gym_cnc' in sys.modules and env.reset(seed=0)[0].shape == (21,)\n"
+        "print(env.spec.id)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "gym_cnc/Lemniscate-v0"
 
 
 # -- trained-model artefacts that are corrupt ------------------------------------------------
