@@ -18,7 +18,17 @@ bar, and writes into ``--out`` (default ``results/``; ``results/quick/`` with ``
 * ``figures/aggregate.png`` and ``figures/<scenario>-paper.png`` for the exact paper episodes:
   every controller's path, error, velocities and torques;
 * ``timing.md``: compute time per step and wall times (not reproducible, so not part of the
-  committed results: ``.gitignore`` names it).
+  committed results: ``.gitignore`` names it);
+* ``cache/episodes.jsonl``: every finished episode's results (:mod:`baselines.comparison.cache`),
+  not committed (the folder ignores itself).
+
+**Reuse.** A rerun into the same folder reuses each finished episode whose inputs are unchanged:
+the same job and the same fingerprint (the code an episode's numbers depend on, the library
+versions and, for an RL policy, the model's files), and runs the others; the exact paper
+episodes of the figures always run. The files are byte for byte those of a fresh run, but for
+``timing.md``, whose times are those of the run that computed each episode; ``--no-reuse`` runs
+every episode (and rewrites the cache). The README's timing line is set only by a run that
+reused nothing.
 
 The same command gives byte-identical ``table.md``, ``episodes.csv``, ``summary.json`` and
 figures (for the same library versions), whatever ``--workers``. The output directory is checked
@@ -31,6 +41,7 @@ Examples::
     python -m baselines.compare --policies cognitive backstepping --scenarios paper
     python -m baselines.compare --list-scenarios     # name, split and what differs
     python -m baselines.compare --readme README.md   # also refresh the README's results
+    python -m baselines.compare --no-reuse           # run every episode afresh
 
 With ``--readme FILE`` the block of ``FILE`` between the lines ``<!-- compare:begin -->`` and
 ``<!-- compare:end -->`` is replaced by the command, the protocol, the aggregate, Table 1
@@ -48,13 +59,14 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
-from baselines.comparison import report, summary
+from baselines.comparison import cache, report, summary
 from baselines.comparison.jobs import (
     SCRIPTED,
     Job,
@@ -77,6 +89,7 @@ from baselines.files import check_writable
 from baselines.policies import POLICIES
 
 QUICK_OUT = "results/quick"
+CHECKPOINT_S = 60.0  # rewrite the episode cache at most this often during a run [s]
 POLICY_GROUPS: dict[str, tuple[str, ...]] = {
     "all": tuple(POLICIES),
     "scripted": SCRIPTED,
@@ -112,6 +125,9 @@ class Args:
     ``report.README_BEGIN`` and ``report.README_END``)."""
     list_scenarios: bool = False
     """Print every scenario (name, split, kind, episodes, what differs) and exit."""
+    reuse: bool = True
+    """Reuse the finished episodes of ``<out>/cache/`` whose inputs are unchanged; False runs
+    every episode (the cache is rewritten either way)."""
 
 
 def _names(values: list[str] | None) -> tuple[str, ...]:
@@ -156,6 +172,12 @@ def parse_args(argv: list[str] | None = None) -> Args:
     parser.add_argument(
         "--list-scenarios", action="store_true", help="print every scenario and its split, exit"
     )
+    parser.add_argument(
+        "--reuse",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="reuse the finished episodes whose inputs are unchanged (default: yes)",
+    )
     ns = parser.parse_args(argv)
     return Args(
         policies=_names(ns.policies),
@@ -168,6 +190,7 @@ def parse_args(argv: list[str] | None = None) -> Args:
         progress=ns.progress,
         readme=ns.readme,
         list_scenarios=ns.list_scenarios,
+        reuse=ns.reuse,
     )
 
 
@@ -243,25 +266,69 @@ def make_jobs(
     return jobs
 
 
-def run_jobs(jobs: list[Job], workers: int, progress: bool = True) -> list[JobResult]:
-    """Run the jobs (in parallel when ``workers > 1``); results in the order of ``jobs``."""
+def run_jobs(
+    jobs: list[Job],
+    workers: int,
+    progress: bool = True,
+    finished: Callable[[JobResult], None] | None = None,
+) -> list[JobResult]:
+    """Run the jobs (in parallel when ``workers > 1``); results in the order of ``jobs``.
+
+    ``finished`` is called with each result as it comes (in this process).
+    """
     bar = tqdm(total=len(jobs), desc="compare", unit="episode", disable=not progress)
     results: list[JobResult | None] = [None] * len(jobs)
+
+    def done(i: int, result: JobResult) -> None:
+        results[i] = result
+        if finished is not None:
+            finished(result)
+        bar.update()
+
     if workers == 1:
         for i, job in enumerate(jobs):
-            results[i] = run_job(job)
-            bar.update()
-    else:
+            done(i, run_job(job))
+    elif jobs:
         # spawn: fresh interpreters, no inherited torch threads, the same on every OS.
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             futures = {pool.submit(run_job, job): i for i, job in enumerate(jobs)}
             for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                bar.update()
+                done(futures[future], future.result())
     bar.close()
     assert all(r is not None for r in results)
     return [r for r in results if r is not None]
+
+
+def reuse_or_run(
+    jobs: list[Job], workers: int, progress: bool, kept: cache.EpisodeCache
+) -> tuple[list[JobResult], int]:
+    """The results of ``jobs`` (in their order) and how many came from ``kept``.
+
+    A job whose key and fingerprint match an entry of ``kept`` is reused, unless it keeps its
+    episode for the figures; the others run (``workers`` at most, one per job) and are kept,
+    the cache file being rewritten every :data:`CHECKPOINT_S` and at the end (also when a job
+    fails or the run is interrupted).
+    """
+    fingerprint = cache.Fingerprints(kept.code)
+    prints = {cache.key(job): fingerprint(job) for job in jobs}
+    found = [None if j.keep_episode else kept.get(j, prints[cache.key(j)]) for j in jobs]
+    todo = [job for job, result in zip(jobs, found, strict=True) if result is None]
+    written = time.monotonic()
+
+    def finished(result: JobResult) -> None:
+        nonlocal written
+        kept.put(result, prints[cache.key(result.job)])
+        if time.monotonic() - written > CHECKPOINT_S:
+            kept.write()
+            written = time.monotonic()
+
+    try:
+        ran = iter(run_jobs(todo, max(1, min(workers, len(todo))), progress, finished))
+    finally:  # an interrupted or failed run keeps the episodes it finished
+        kept.write()
+    results = [next(ran) if result is None else result for result in found]
+    return results, len(jobs) - len(todo)
 
 
 def _notes(results: list[JobResult], skipped: dict[str, list[str]]) -> list[str]:
@@ -289,6 +356,10 @@ def _notes(results: list[JobResult], skipped: dict[str, list[str]]) -> list[str]
             f" its fallback, stopping short of the obstacle ({runs[0].replan})."
         )
     return notes
+
+
+def _counts(ran: int, reused: int) -> str:
+    return f"{ran} episode(s) ran, {reused} reused from {cache.CACHE_FILE.as_posix()}"
 
 
 def _scenario_record(name: str) -> dict[str, Any]:
@@ -334,7 +405,9 @@ def main(args: Args) -> dict[str, Any]:
     jobs = make_jobs(policies, scenarios, episodes, args.figures)
     for policy, ids in skipped.items():
         print(f"skipping {policy}: no shipped model trained on {', '.join(ids)}", file=sys.stderr)
-    results = run_jobs(jobs, min(workers, len(jobs)), args.progress)
+    kept = cache.EpisodeCache(out / cache.CACHE_FILE, cache.code_hash(), read=args.reuse)
+    results, reused = reuse_or_run(jobs, workers, args.progress, kept)
+    ran = len(jobs) - reused
 
     rows = summary.summarise(results, policies, scenarios)
     scored = tuple(s for s in scenarios if SCENARIOS[s].split == "test" and not SCENARIOS[s].exact)
@@ -402,14 +475,29 @@ def main(args: Args) -> dict[str, Any]:
     timing_header = [
         "# Compute time",
         "",
-        f"`{command}` took {elapsed:.0f} s with {min(workers, len(jobs))} worker(s) on"
+        f"`{command}` took {elapsed:.0f} s with {max(1, min(workers, ran))} worker(s) on"
         f" {os.cpu_count()} CPU(s). Wall-clock times: they differ from run to run.",
+        "",
+        f"{_counts(ran, reused)}."
+        + (
+            f" The times of the {reused} reused episode(s) are those of the run that computed"
+            f" them (`{cache.CACHE_FILE.as_posix()}`)."
+            if reused
+            else ""
+        ),
     ]
     report.write_timing(out / "timing.md", results, policies, timing_header)
     full, quick = "python -m baselines.compare", "python -m baselines.compare --quick"
     if args.readme is not None and command in (full, quick):
-        cost = f"{len(jobs)} episodes in {elapsed:.0f} s on {os.cpu_count()} CPU(s) (last run)"
-        report.update_timing(Path(args.readme), command, cost)
+        if reused:
+            print(
+                f"kept the timing line of {args.readme}: {reused} episode(s) were reused"
+                " (--no-reuse times a fresh run)",
+                file=sys.stderr,
+            )
+        else:
+            cost = f"{len(jobs)} episodes in {elapsed:.0f} s on {os.cpu_count()} CPU(s) (last run)"
+            report.update_timing(Path(args.readme), command, cost)
     if args.readme is not None and command != quick:
         readme = Path(args.readme)
         here = readme.resolve().parent
@@ -434,15 +522,17 @@ def main(args: Args) -> dict[str, Any]:
         for w in caught:
             print(f"  {w}", file=sys.stderr)
     print("\n".join(report.aggregate_lines(aggregates, ranking, None)[2:]))
-    written = "table.md, episodes.csv, summary.json, timing.md"
+    written = f"table.md, episodes.csv, summary.json, timing.md, {cache.CACHE_FILE.as_posix()}"
     print(f"wrote {out}/: {written} and {len(figure_paths)} figure(s)")
-    print(f"{len(jobs)} episodes in {elapsed:.1f} s")
+    print(f"{len(jobs)} episodes in {elapsed:.1f} s: {_counts(ran, reused)}")
     return {
         "rows": rows,
         "aggregates": aggregates,
         "ranking": ranking,
         "skipped": skipped,
         "elapsed_s": elapsed,
+        "ran": ran,
+        "reused": reused,
     }
 
 

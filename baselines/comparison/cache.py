@@ -1,0 +1,304 @@
+"""Finished episodes of the comparison, kept so that a rerun runs only those whose inputs changed.
+
+``python -m baselines.compare`` keeps every episode's :class:`~baselines.comparison.jobs.JobResult`
+(all of it but the recorded arrays) in ``<out>/cache/episodes.jsonl`` and, on the next run into
+the same folder, reuses each one whose job and fingerprint match, unless ``--no-reuse``. Jobs
+that keep their episode for the figures always run: the arrays are not kept.
+
+**Fingerprint** of a job (:class:`Fingerprints`): a SHA-256 over
+
+* the code hash (:func:`code_hash`): the bytes and paths of every file under ``gym_cnc/`` and
+  ``baselines/`` (data files such as ``baselines/cognitive/data/`` included) except the shipped
+  models, the training hyperparameters and the modules that only report, train or tune
+  (:data:`REPORT_ONLY`), and the versions of Python and of the libraries an episode's numbers
+  can depend on (:data:`LIBRARIES`);
+* for an RL job, the bytes and names of the files of the model folder it loads.
+
+Any change to the code reruns every episode once; a new model reruns only the jobs that load it.
+
+**File.** One JSON object a line: first a header (:data:`FORMAT`, :data:`VERSION` and the code
+hash), then one entry per job: its key (policy, scenario, episode seed, training seed), its
+fingerprint and the result's fields. Floats are written as Python's ``repr`` (NaN and infinities
+as ``NaN``/``Infinity``), so they read back bit for bit; a result that would not read back
+exactly is not kept. The file is rewritten whole, to a temporary name then renamed, during the
+run (so that an interrupted run leaves the episodes it finished) and at its end; a file that is
+not ours or does not parse is reported and ignored, never deleted (the next write replaces it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.metadata
+import json
+import platform
+import warnings
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from baselines import files
+from baselines.comparison.jobs import Job, JobResult, rl_algo, trained_on
+from baselines.comparison.scenarios import SCENARIOS
+
+FORMAT = "gym-cnc comparison episode cache"
+VERSION = 1
+CACHE_FILE = Path("cache") / "episodes.jsonl"
+ROOT = Path(__file__).resolve().parent.parent.parent
+PACKAGES = ("gym_cnc", "baselines")
+# Under baselines/: what no episode's numbers depend on (hashed per job, or training only).
+SKIPPED_DIRS = ("baselines/models", "baselines/hyperparams")
+# Modules an episode never imports: they report, train or tune (their outputs, such as
+# baselines/cognitive/data/, are hashed). tests/test_compare_cache.py checks that a job's
+# process imports none of them.
+REPORT_ONLY = (
+    "baselines/compare.py",
+    "baselines/comparison/report.py",
+    "baselines/comparison/summary.py",
+    "baselines/comparison/figures.py",
+    "baselines/rl/training.py",
+    "baselines/rl/sweep.py",
+    "baselines/rl/zoo.py",
+    "baselines/rl/curves.py",
+    "baselines/cognitive/tune.py",
+    "baselines/cognitive/train_identifier.py",
+    "baselines/mpc/tune.py",
+)
+LIBRARIES = (
+    "numpy",
+    "scipy",
+    "gymnasium",
+    "torch",
+    "stable-baselines3",
+    "casadi",
+)
+# The JobResult fields kept: all but the job (the entry's key) and the recorded arrays.
+UNKEPT = ("job", "episode", "followed")
+Key = tuple[str, str, int, int | None]
+
+
+def versions() -> dict[str, str]:
+    """Python's version, the machine type and each of :data:`LIBRARIES`' ("absent" if missing)."""
+    out = {"python": platform.python_version(), "machine": platform.machine()}
+    for name in LIBRARIES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
+def code_files(root: Path = ROOT) -> list[Path]:
+    """The files the code hash covers, relative to ``root``, sorted (module docstring)."""
+    out = []
+    for package in PACKAGES:
+        for path in (root / package).rglob("*"):
+            relative = path.relative_to(root)
+            name = relative.as_posix()
+            if (
+                not path.is_file()
+                or "__pycache__" in relative.parts
+                or path.suffix == ".pyc"
+                or name in REPORT_ONLY
+                or any(name.startswith(f"{d}/") for d in SKIPPED_DIRS)
+            ):
+                continue
+            out.append(relative)
+    return sorted(out)
+
+
+def _hash_files(folder: Path, names: Iterable[Path]) -> str:
+    digest = hashlib.sha256()
+    for name in names:
+        digest.update(name.as_posix().encode() + b"\0")
+        digest.update(hashlib.sha256((folder / name).read_bytes()).digest())
+    return digest.hexdigest()
+
+
+def code_hash(root: Path = ROOT) -> str:
+    """The SHA-256 of :func:`code_files` (paths and bytes) and :func:`versions`."""
+    digest = hashlib.sha256(_hash_files(root, code_files(root)).encode())
+    digest.update(json.dumps(versions(), sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def model_hash(folder: Path) -> str:
+    """The SHA-256 of the files of a model folder (paths and bytes); "absent" if none."""
+    names = sorted(p.relative_to(folder) for p in folder.rglob("*") if p.is_file())
+    return _hash_files(folder, names) if names else "absent"
+
+
+class Fingerprints:
+    """The fingerprint of each job of a run: the code hash and, for an RL job, its model's.
+
+    Model folders are hashed once each.
+    """
+
+    def __init__(self, code: str) -> None:
+        self.code = code
+        self._models: dict[Path, str] = {}
+
+    def model_dir(self, job: Job) -> Path | None:
+        """The model folder ``job`` loads; None for a scripted policy."""
+        algo = rl_algo(job.policy)
+        model_id = trained_on(job.policy, SCENARIOS[job.scenario])
+        if algo is None or model_id is None:
+            return None
+        from baselines.rl.policy import shipped_model_dir
+
+        return shipped_model_dir(algo, model_id, job.train_seed)
+
+    def __call__(self, job: Job) -> str:
+        """``job``'s fingerprint (hex SHA-256)."""
+        folder = self.model_dir(job)
+        model = "scripted"
+        if folder is not None:
+            if folder not in self._models:
+                self._models[folder] = model_hash(folder)
+            model = self._models[folder]
+        return hashlib.sha256(f"{self.code}\0{model}".encode()).hexdigest()
+
+
+def key(job: Job) -> Key:
+    """What identifies a job's episode: (policy, scenario, episode seed, training seed)."""
+    return (job.policy, job.scenario, job.episode_seed, job.train_seed)
+
+
+def _kept_fields() -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(JobResult) if f.name not in UNKEPT)
+
+
+def _entry(result: JobResult, fingerprint: str) -> dict[str, Any]:
+    policy, scenario, episode_seed, train_seed = key(result.job)
+    return {
+        "policy": policy,
+        "scenario": scenario,
+        "episode_seed": episode_seed,
+        "train_seed": train_seed,
+        "fingerprint": fingerprint,
+        "result": {name: getattr(result, name) for name in _kept_fields()},
+    }
+
+
+def _restore(job: Job, fields: dict[str, Any]) -> JobResult:
+    """The result of ``job`` from its kept fields (JSON arrays were tuples)."""
+    values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+    return JobResult(job=job, **values)
+
+
+def _line(entry: dict[str, Any]) -> str:
+    return json.dumps(entry, ensure_ascii=False, separators=(",", ":"))
+
+
+class CorruptCache(ValueError):
+    """A cache file that is not ours or does not parse."""
+
+
+def _entries(path: Path) -> tuple[str, Iterator[dict[str, Any]]]:
+    """The code hash of the cache file ``path`` and its entries, checked as they are read.
+
+    Raises:
+        CorruptCache: no header of ours, a line that is no JSON or an entry of another shape.
+    """
+    lines = path.read_text(encoding="utf-8").splitlines()
+    try:
+        header = json.loads(lines[0]) if lines else None
+    except json.JSONDecodeError as error:
+        raise CorruptCache(f"its first line is not JSON ({error})") from None
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
+        raise CorruptCache(f"no {FORMAT!r} header")
+    if header.get("version") != VERSION or not isinstance(header.get("code"), str):
+        raise CorruptCache(f"format version {header.get('version')!r}, expected {VERSION}")
+    fields = set(_kept_fields())
+
+    def read() -> Iterator[dict[str, Any]]:
+        for number, line in enumerate(lines[1:], start=2):
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError as error:
+                raise CorruptCache(f"line {number} is not JSON ({error})") from None
+            if (
+                not isinstance(entry, dict)
+                or not isinstance(entry.get("policy"), str)
+                or not isinstance(entry.get("scenario"), str)
+                or not isinstance(entry.get("episode_seed"), int)
+                or not isinstance(entry.get("train_seed"), int | None)
+                or not isinstance(entry.get("fingerprint"), str)
+                or not isinstance(entry.get("result"), dict)
+                or set(entry["result"]) != fields
+            ):
+                raise CorruptCache(f"line {number} is no entry of this version")
+            yield entry
+
+    return header["code"], read()
+
+
+class EpisodeCache:
+    """The kept results of one output folder, by job key.
+
+    Args:
+        path: the cache file (``<out>/cache/episodes.jsonl``).
+        code: this run's code hash (:func:`code_hash`).
+        read: read the file's entries (False for ``--no-reuse``: nothing is reused, and the
+            file written holds this run's episodes only).
+    """
+
+    def __init__(self, path: Path, code: str, read: bool = True) -> None:
+        self.path = path
+        self.code = code
+        self.entries: dict[Key, dict[str, Any]] = {}
+        if read and path.is_file():
+            self._read()
+
+    def _read(self) -> None:
+        try:
+            code, entries = _entries(self.path)
+            if code != self.code:
+                return  # written by other code: no entry can match
+            for entry in entries:
+                entry_key = (
+                    entry["policy"],
+                    entry["scenario"],
+                    entry["episode_seed"],
+                    entry["train_seed"],
+                )
+                self.entries[entry_key] = entry
+        except (CorruptCache, OSError, UnicodeDecodeError) as error:
+            self.entries = {}
+            warnings.warn(
+                f"{self.path}: not a readable episode cache ({error}); ignored, every episode"
+                " runs and the file is replaced at the end",
+                stacklevel=2,
+            )
+
+    def get(self, job: Job, fingerprint: str) -> JobResult | None:
+        """The kept result of ``job`` if its fingerprint matches; None otherwise."""
+        entry = self.entries.get(key(job))
+        if entry is None or entry["fingerprint"] != fingerprint:
+            return None
+        return _restore(job, entry["result"])
+
+    def put(self, result: JobResult, fingerprint: str) -> bool:
+        """Keep ``result``; False (and nothing kept) if it would not read back exactly."""
+        entry = _entry(result, fingerprint)
+        try:
+            back = json.loads(_line(entry))
+        except (TypeError, ValueError):
+            return False
+        restored = _restore(result.job, back["result"])
+        if any(repr(getattr(restored, n)) != repr(getattr(result, n)) for n in _kept_fields()):
+            return False
+        self.entries[key(result.job)] = back
+        return True
+
+    def write(self) -> Path:
+        """Write every kept entry (atomically), sorted by key; returns the file."""
+        header = {"format": FORMAT, "version": VERSION, "code": self.code}
+        ordered = sorted(self.entries.items(), key=lambda item: repr(item[0]))
+        lines = [_line(header), *(_line(entry) for _, entry in ordered)]
+        files.write_text(self.path, "\n".join(lines) + "\n")
+        # Not a result to commit (as pytest does for its cache folder).
+        ignore = self.path.parent / ".gitignore"
+        if not ignore.exists():
+            files.write_text(ignore, "# written by python -m baselines.compare\n*\n")
+        return self.path
