@@ -18,7 +18,8 @@
    J = ½ |q_r(k+1) - q_m(k+1)|² through the predictor's torque Jacobian
    (``identifier.jacobian_torque``, or the nominal model's by central differences), every gain
    kept in its limits (eq. 18);
-   eqs. 23–25 read k(k) = k*(k) + Δk(k); the torque is recomputed with the adapted gains;
+   eqs. 23–25 read k(k) = k*(k) + Δk(k); the torque is recomputed with the adapted gains
+   (with eq. 22 off, with k*);
 5. the law: ``"corrected"`` (default) is ``feedback.step_ahead_acceleration``,
    a = (v_c(k+1) - v(k)) / Ts, NOTES.md §4's correction in discrete time; ``"literal"`` is
    eq. 13 as printed, a = v_c' (``feedback.acceleration_command``), on the same step-ahead
@@ -493,7 +494,9 @@ class CognitivePolicy(_TaskPolicy):
             self.delta_k = np.clip(self.delta_k - self.eta * grad, lo - k_star, hi - k_star)
             gains_arr = k_star + self.delta_k
             gains = (float(gains_arr[0]), float(gains_arr[1]), float(gains_arr[2]))
-            torque, _, _ = self._step_ahead(pose, velocity, target, ref, gains, torque)
+        # The second pass runs with eq. 22 off too, so that switching it off changes only Δk
+        # (adapt_gains=False acts as eta=0).
+        torque, _, _ = self._step_ahead(pose, velocity, target, ref, gains, torque)
         if st is not None:
             st.inputs = ident.make_inputs(torque, pose, velocity)
         self._torque = torque

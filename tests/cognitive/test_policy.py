@@ -239,6 +239,11 @@ def test_no_adaptation_keeps_delta_k_zero() -> None:
         assert record["gains"] == pytest.approx(expected)
     full = make_policy("cognitive", env)
     assert any(np.any(r["delta_k"] != 0.0) for r in _steps(env, full))
+    # Δk is all it removes: the same actions as cognitive with eq. 22's step eta = 0.
+    np.testing.assert_array_equal(
+        rollout(env, policy, seed=0).actions,
+        rollout(env, make_policy("cognitive", env, eta=0.0), seed=0).actions,
+    )
 
 
 def test_no_identifier_predicts_with_the_nominal_model() -> None:
