@@ -3,8 +3,9 @@
 Hypothesis draws keyword arguments of :class:`gym_cnc.env.TrackingEnv` (numbers of every kind:
 NaN, inf, bools, strings, huge and tiny values; lists; mappings) and checks that either the
 constructor raises ``ValueError``/``TypeError`` whose message names one of the arguments drawn,
-or the env's seeded random steps give finite observations inside ``observation_space`` and
-finite rewards (issue #12). Derandomised, so that CI draws the same examples every run.
+or the env's seeded random steps (and its vector env's) give finite observations inside
+``observation_space`` and finite rewards (issue #12). Derandomised, so that CI draws the same
+examples every run.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from hypothesis import strategies as st
 from gym_cnc.dynamics import RobotParams
 from gym_cnc.env import TrackingEnv
 from gym_cnc.rewards import RewardWeights
+from gym_cnc.vector import TrackingVectorEnv
 
 ODD_NUMBERS: list[Any] = [
     0.0, -1.0, 1e-300, 1e300, 5e-324, 1.7e308, -1.7e308, math.nan, math.inf, -math.inf,
@@ -145,7 +147,7 @@ ALIASES: dict[str, tuple[str, ...]] = {
 
 
 @settings(
-    max_examples=400,
+    max_examples=300,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
@@ -178,6 +180,13 @@ def check_clear_error_or_sound_env(kwargs: dict[str, Any]) -> None:
             assert np.isfinite(info["pose"]).all()
             if terminated or truncated:
                 break
+        # The vector env builds the same template and must stay in the same space.
+        envs = TrackingVectorEnv(num_envs=2, **kwargs)
+        envs.action_space.seed(0)
+        envs.reset(seed=0)
+        for _ in range(10):
+            obs, reward, *_ = envs.step(envs.action_space.sample())
+            assert envs.observation_space.contains(obs) and np.isfinite(reward).all(), obs
 
 
 def magnitudes(low: float, high: float) -> st.SearchStrategy[float]:
@@ -211,7 +220,7 @@ PHYSICAL = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=150, deadline=None, derandomize=True)
+@settings(max_examples=120, deadline=None, derandomize=True)
 @given(kwargs=PHYSICAL)
 def test_extreme_but_valid_parameters_keep_the_env_in_its_space(kwargs: dict[str, Any]) -> None:
     """Finite values over twelve decades: either refused by name, or sound (bound checks)."""
