@@ -11,8 +11,8 @@ everywhere:
 * where a bool is expected, nothing but a bool (``"false"`` is a non-empty string, hence true);
 * an integer is an integer: ``1.7`` is not truncated to 1.
 
-The errors are ``ValueError``, the package's error for a bad value of any kind (tests match
-these messages).
+The errors are ``ValueError``, the package's error for a bad value of any kind, except
+:func:`real_array`'s ``TypeError`` (the error its callers raised before it).
 """
 
 from __future__ import annotations
