@@ -36,15 +36,17 @@ import gymnasium as gym
 from baselines.cognitive.policy import BacksteppingPolicy, CognitivePolicy
 from baselines.rl.hyperparams import ALGOS
 
+# The order of the comparison's tables: the oracle first (the floor every row is read
+# against), then the paper's controller, its ablations and the other controllers.
 SCRIPTED: tuple[str, ...] = (
-    "cognitive",
-    "cognitive-literal",
-    "backstepping",
-    "nmpc",
     "oracle",
+    "cognitive",
     "cognitive-no-identifier",
     "cognitive-no-adaptation",
     "cognitive-no-replan",
+    "cognitive-literal",
+    "backstepping",
+    "nmpc",
 )
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
@@ -113,16 +115,16 @@ def _rl(algo: str, trained_on: str | None = None) -> PolicyFactory:
 
 
 POLICIES: dict[str, PolicyFactory] = {
-    "cognitive": _cognitive,
-    "cognitive-literal": _cognitive_literal,
-    "backstepping": _backstepping,
-    "nmpc": _nmpc,
     "oracle": _oracle,
+    "cognitive": _cognitive,
     "cognitive-no-identifier": _ablation(
         "the identifier (the nominal model predicts)", use_identifier=False
     ),
     "cognitive-no-adaptation": _ablation("gain adaptation (eq. 22 off)", adapt_gains=False),
     "cognitive-no-replan": _ablation("PSO re-planning (the env's reference)", replan=False),
+    "cognitive-literal": _cognitive_literal,
+    "backstepping": _backstepping,
+    "nmpc": _nmpc,
     **{algo: _rl(algo) for algo in ALGOS},
     **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }
