@@ -162,6 +162,24 @@ def test_a_changed_model_reruns_only_the_jobs_that_load_it(
     assert _files(out) == fresh
 
 
+def test_a_failed_run_keeps_the_episodes_it_finished(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_job = compare.run_job
+
+    def second_fails(job: Job) -> JobResult:
+        if job.episode_seed != 1000:
+            raise RuntimeError("interrupted")
+        return run_job(job)
+
+    monkeypatch.setattr(compare, "run_job", second_fails)
+    with pytest.raises(RuntimeError, match="interrupted"):
+        _run(tmp_path)
+    monkeypatch.setattr(compare, "run_job", run_job)
+    again = _run(tmp_path)
+    assert (again["ran"], again["reused"]) == (1, 1)
+
+
 @pytest.mark.parametrize(
     "text",
     ["{not json\n", '{"rows": []}\n', f'{{"format": "{cache.FORMAT}", "version": 99}}\n', ""],
