@@ -92,7 +92,7 @@ class GainDesign:
     placement: Placement = "derived"
     v_floor: float = 0.05
     gain_min: float = 0.05
-    gain_max: tuple[float, float, float] = (4.0, 120.0, 20.0)
+    gain_max: tuple[float, float, float] = (4.0, 240.0, 20.0)
     lateral_damping: bool = True
 
     def __post_init__(self) -> None:

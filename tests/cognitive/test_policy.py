@@ -19,9 +19,9 @@ from gym_cnc.geometry import rectangle
 
 # Regression floors, not targets: nothing is chosen by them (the defaults are chosen on the dev
 # split, docs/controller.md). MSE (x, y, theta) against the env's reference with the defaults
-# chosen on dev, reset seed 0, PSO seed 0: cognitive Lemniscate (0.00006, 0.00113, 0.00231),
-# Square (0.00015, 0.00056, 0.01772), LemniscateObstacle (0.00006, 0.00296, 0.00435),
-# SquareObstacle (0.00026, 0.00284, 0.04807) — with an obstacle mostly the planned detour's own
+# chosen on dev, reset seed 0, PSO seed 0: cognitive Lemniscate (0.00006, 0.00113, 0.00233),
+# Square (0.00013, 0.00053, 0.01918), LemniscateObstacle (0.00006, 0.00294, 0.00432),
+# SquareObstacle (0.00021, 0.00284, 0.04798) — with an obstacle mostly the planned detour's own
 # distance from the path; backstepping Lemniscate (0.00016, 0.00128, 0.00250), Square (0.00069,
 # 0.00130, 0.01259). Floors are about 3x these (or the earlier, looser floors).
 FLOORS = {
@@ -33,8 +33,8 @@ FLOORS = {
     ("backstepping", "gym_cnc/Square-v0"): (0.002, 0.004, 0.04),
 }
 # Against the re-planned reference the cognitive policy follows, and the least clearance [m]:
-# LemniscateObstacle (0.00006, 0.00113, 0.00239), 0.026 m; SquareObstacle (0.00026, 0.00056,
-# 0.01478), 0.029 m. Floors about 3x the MSE and a third of the clearance.
+# LemniscateObstacle (0.00006, 0.00113, 0.00241), 0.025 m; SquareObstacle (0.00021, 0.00056,
+# 0.01464), 0.027 m. Floors about 3x the MSE and a third of the clearance.
 REPLANNED_FLOORS = {
     ("cognitive", "gym_cnc/LemniscateObstacle-v0"): ((0.0006, 0.0034, 0.007), 0.008),
     ("cognitive", "gym_cnc/SquareObstacle-v0"): ((0.0008, 0.0017, 0.045), 0.009),
