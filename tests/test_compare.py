@@ -34,9 +34,21 @@ DETERMINISTIC_FILES = ("table.md", "episodes.csv", "summary.json")
 ROOT = Path(__file__).resolve().parent.parent
 
 
+# The quick run of these tests: the floor, the paper's controller and the classical reference
+# (the ablations and nmpc cost far more per episode; tests/mpc runs nmpc through the comparison).
+QUICK_POLICIES = ("oracle", "cognitive", "backstepping")
+
+
 def _quick(out: Path, workers: int = 1, **kwargs: Any) -> dict[str, Any]:
     return main(
-        Args(quick=True, policies=SCRIPTED, workers=workers, out=str(out), progress=False, **kwargs)
+        Args(
+            quick=True,
+            policies=QUICK_POLICIES,
+            workers=workers,
+            out=str(out),
+            progress=False,
+            **kwargs,
+        )
     )
 
 
@@ -147,7 +159,7 @@ def test_episodes_csv_has_one_row_per_episode(quick_run: Path) -> None:
     expected = [
         (p, s, e)
         for s in QUICK_SCENARIOS
-        for p in SCRIPTED
+        for p in QUICK_POLICIES
         for e in SCENARIOS[s].seeds[:QUICK_EPISODES]
     ]
     assert [(r["policy"], r["scenario"], int(r["episode_seed"])) for r in rows] == expected
@@ -160,12 +172,12 @@ def test_episodes_csv_has_one_row_per_episode(quick_run: Path) -> None:
         if (r["policy"], r["scenario"]) == ("backstepping", "square")
     ]
     assert len(set(square)) == QUICK_EPISODES
-    assert sum(r["scenario"] == "square-paper" for r in rows) == len(SCRIPTED)
+    assert sum(r["scenario"] == "square-paper" for r in rows) == len(QUICK_POLICIES)
 
 
 def test_any_row_reruns_alone_through_the_public_api(quick_run: Path) -> None:
     rows = report.read_episodes(quick_run / "episodes.csv")
-    for policy in SCRIPTED:
+    for policy in QUICK_POLICIES:
         mine = [r for r in rows if r["policy"] == policy]
         for row in (mine[1], mine[len(mine) // 2], mine[-1]):
             _assert_row_reruns(row)
@@ -278,7 +290,7 @@ def test_bad_input_is_refused_before_anything_runs(
         raise AssertionError("an episode ran")
 
     monkeypatch.setattr(compare, "run_job", never)
-    with pytest.raises(ValueError, match="unknown policy 'nope'; valid names: cognitive"):
+    with pytest.raises(ValueError, match="unknown policy 'nope'; valid names: oracle, cognitive,"):
         main(Args(policies=("nope",), out=str(tmp_path / "a")))
     with pytest.raises(ValueError, match="unknown scenario 'nope'; valid names: lemniscate,"):
         main(Args(scenarios=("nope",), out=str(tmp_path / "a")))
