@@ -490,7 +490,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             if not finite.all():
                 bad = np.flatnonzero(~finite.all(axis=1)).tolist()
                 raise ValueError(f"actions must be finite, got NaN or inf in rows {bad}")
-        # min(max(a, -1), 1) as in the single env; np.clip costs ~30 µs on small arrays.
+        # min(max(a, -1), 1) as in the single env; np.clip is slower on small arrays
+        # (docs/performance.md; benchmarks/bench_env.py measures the vector env).
         clipped = np.maximum(a, -1.0)
         return np.minimum(clipped, 1.0, out=clipped)
 

@@ -1,6 +1,7 @@
 """Re-planning the reference around static obstacles with PSO (paper §3.2, eqs. 30–38).
 
-Three pieces, all pure functions of their arguments (NOTES.md §6 is the reading followed):
+Three pieces, all pure functions of their arguments (docs/paper-notes.md §6 is the reading
+followed):
 
 1. :func:`find_crossing` — the start point is the sample just before the first reference sample
    inside an obstacle (C_o = 1, eqs. 26–29), the end point the first later sample outside; a
@@ -11,7 +12,7 @@ Three pieces, all pure functions of their arguments (NOTES.md §6 is the reading
 3. :func:`replan` — one detour per crossing: fitness eq. 36 = length (eq. 35) / collision-free
    flag (eqs. 32–34), speed check eqs. 37–38, spliced into the reference one sample for one.
 
-Choices where the paper is silent or breaks down (NOTES.md §6):
+Choices where the paper is silent or breaks down (docs/paper-notes.md §6):
 
 * **Search along the chord normal.** The paper spaces the via-points evenly in x between start
   and end and searches their y only; that fails where the path is near-vertical. Here the
@@ -32,7 +33,8 @@ Choices where the paper is silent or breaks down (NOTES.md §6):
 * PSO update: the paper's eq. 30 has no inertia weight (w = 1) and no velocity clamp and, with
   c1 = c2 = 2, does not converge. The default keeps c1 = c2 = 2 and adds w = 0.42, inside the
   order-2 stability region ``c1 + c2 < 24 (1 - w²) / (7 - 5 w)`` (Poli 2009), and a velocity
-  clamp; :meth:`PSOParams.paper` gives the literal update (with the clamp NOTES.md asks for).
+  clamp; :meth:`PSOParams.paper` gives the literal update (with the clamp that
+  docs/paper-notes.md §6 adds).
 """
 
 from __future__ import annotations
@@ -284,7 +286,7 @@ def find_crossing(reference_xy: ArrayLike, nets: Sequence[ObstacleNet]) -> list[
     A segment between consecutive samples is blocked when either end is inside an obstacle
     (C_o > 0.5, eqs. 26–29) or it cuts the (exact, inflated) polygon; each maximal run of
     blocked segments a..b gives ``Crossing(a, b + 1)``: the sample just before the first inside
-    sample and the first later sample outside (NOTES.md §6).
+    sample and the first later sample outside (docs/paper-notes.md §6).
 
     Args:
         reference_xy: (K, 2) reference positions [m].
@@ -321,8 +323,9 @@ class PlannerParams:
 
     Attributes:
         inflate: margin the obstacles are grown by [m]: the robot's footprint radius plus a
-            margin for the tracking error (NOTES.md §5). The default is chosen on the dev split
-            by ``python -m baselines.cognitive.tune`` (``baselines/cognitive/data/tuning.json``).
+            margin for the tracking error (docs/paper-notes.md §5). The default is chosen on the
+            dev split by ``python -m baselines.cognitive.tune``
+            (``baselines/cognitive/data/tuning.json``).
         p: steepness of the obstacle model, eq. 29 [m].
         v_max: V_Imax of eq. 37 [m/s]; 0.3 m/s is a little above the lemniscate's fastest
             reference speed (0.268 m/s).
@@ -453,10 +456,10 @@ def detour_cost(
     the left unit normal of the start→end chord; the first and last samples stay. On a
     straight, evenly sampled stretch (the paper's square) the via-points are the paper's: evenly
     spaced along the chord, and for a chord along +x the search is the paper's y-search
-    (NOTES.md §6). Zero offsets give back the original path, curved or not, and since every
-    via-point moves in the same direction a curved stretch cannot fold over itself (offsets
-    along the local normals would, beyond the radius of curvature: about 7 cm at the top of
-    the lemniscate's lobe).
+    (docs/paper-notes.md §6). Zero offsets give back the original path, curved or not, and
+    since every via-point moves in the same direction a curved stretch cannot fold over itself
+    (offsets along the local normals would, beyond the radius of curvature: about 7 cm at the
+    top of the lemniscate's lobe).
 
     Cost = MD_Fit + smoothness × S if no via-point is inside an obstacle (eq. 32, C_o > 0.5)
     and no segment cuts an inflated polygon (eq. 33), else ``inf`` (eqs. 34, 36). MD_Fit is
@@ -740,8 +743,8 @@ def replan(
 
     The via-points replace the samples between start and end one for one, so the number of
     samples, dt and the clock are unchanged; theta_r, v_r and omega_r are recomputed by
-    :meth:`Reference.from_positions` (NOTES.md §6). Never raises for an unavoidable obstacle:
-    it returns ``ok=False`` with a reason.
+    :meth:`Reference.from_positions` (docs/paper-notes.md §6). Never raises for an unavoidable
+    obstacle: it returns ``ok=False`` with a reason.
 
     Args:
         reference: the reference to re-plan.

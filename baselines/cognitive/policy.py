@@ -21,16 +21,16 @@
    eqs. 23–25 read k(k) = k*(k) + Δk(k); the torque is recomputed with the adapted gains
    (with eq. 22 off, with k*);
 5. the law: ``"corrected"`` (default) is ``feedback.step_ahead_acceleration``,
-   a = (v_c(k+1) - v(k)) / Ts, NOTES.md §4's correction in discrete time; ``"literal"`` is
-   eq. 13 as printed, a = v_c' (``feedback.acceleration_command``), on the same step-ahead
-   error;
+   a = (v_c(k+1) - v(k)) / Ts, docs/paper-notes.md §4's correction in discrete time;
+   ``"literal"`` is eq. 13 as printed, a = v_c' (``feedback.acceleration_command``), on the same
+   step-ahead error;
 6. the wheel torques by the inverse dynamics of the *nominal* robot, clipped to its torque
    limit and normalised by it.
 
-Privileged knowledge (CONVENTIONS.md, Controllers): at each episode start the policy reads
-``env.unwrapped.task`` — the reference, the obstacle vertices, the nominal robot and the initial
-pose — and re-plans the reference around the obstacles by PSO (eqs. 30–38, ``planner.replan``).
-A learning agent gets none of this.
+Privileged knowledge (``docs/design.md``, Privileged knowledge): at each episode start the policy
+reads ``env.unwrapped.task`` — the reference, the obstacle vertices, the nominal robot and the
+initial pose — and re-plans the reference around the obstacles by PSO (eqs. 30–38,
+``planner.replan``). A learning agent gets none of this.
 
 **Fallback.** When the planner cannot get round an obstacle (for example one that covers the
 end of the path, or the first sample), the policy warns (``RuntimeWarning``, with the planner's
@@ -40,8 +40,9 @@ the episode; if the reference starts inside an obstacle, the robot holds its ini
 It never drives into an obstacle it knows about.
 
 :class:`BacksteppingPolicy` is the classical reference point: eq. 12 with fixed gains on the
-true pose rebuilt from the observation, NOTES.md §4's corrected law in its continuous-time form
-(``feedback.acceleration_command``), no identifier, no prediction and no re-planning.
+true pose rebuilt from the observation, docs/paper-notes.md §4's corrected law in its
+continuous-time form (``feedback.acceleration_command``), no identifier, no prediction and no
+re-planning.
 """
 
 from __future__ import annotations
@@ -257,8 +258,8 @@ class CognitivePolicy(_TaskPolicy):
 
     Args:
         env: the environment; ``env.unwrapped.task`` is read at each episode start (privileged).
-        law: ``"corrected"`` (default; the step-ahead form of NOTES.md §4's correction) or
-            ``"literal"`` (eq. 13 as printed).
+        law: ``"corrected"`` (default; the step-ahead form of docs/paper-notes.md §4's
+            correction) or ``"literal"`` (eq. 13 as printed).
         use_identifier: predict q(k+1) with the posture identifier (eqs. 4–6, adapted on line);
             otherwise with the nominal robot model (``gym_cnc.dynamics.step``, no disturbance),
             whose torque Jacobian eq. 22 then uses.

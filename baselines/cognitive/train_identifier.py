@@ -27,10 +27,10 @@ so the default is ``sequences`` = 8 independent records of ``patterns`` = 125 (1
 Jacobian is propagated forward through the context (real-time recurrent learning: the forward
 twin of dynamic back-propagation); one epoch is one accepted LM step (the damping, starting
 at ``learning_rate``, is raised ×10 until J decreases and lowered ×10 after), and training
-stops early when no damping decreases J. The default 300 epochs give J ≈ 1e-7 (physical) in
-~6 s on 2 cores. ``"gd"``: the paper's steepest descent on the dynamic back-propagation
-gradient with its learning rate 0.1; its 3244 epochs end at J ≈ 3e-4, 55× the paper's
-5.7e-6, on our normalised data.
+stops early when no damping decreases J. The default 300 epochs give J ≈ 1e-7 (physical); their
+fit time is table (c) of ``python benchmarks/bench_controller.py``. ``"gd"``: the paper's
+steepest descent on the dynamic back-propagation gradient with its learning rate 0.1; its 3244
+epochs end at J ≈ 3e-4, 55× the paper's 5.7e-6, on our normalised data.
 """
 
 from __future__ import annotations
