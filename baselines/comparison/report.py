@@ -27,7 +27,8 @@ from baselines.comparison.jobs import JobResult, inputs
 from baselines.comparison.scenarios import SCENARIOS
 from baselines.comparison.summary import MSE_KEYS, Row
 
-# The paper's Table 1 (docs/paper-notes.md): MSE (x, y, theta) [m², m², rad²], paths with obstacle.
+# The paper's Table 1 (docs/paper-notes.md §7): MSE (x, y, theta) [m², m², rad²], paths with
+# obstacle.
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float, float]]] = {
     "lemniscate-obstacle": {
         "simulation": (0.023, 0.027, 0.0356),
