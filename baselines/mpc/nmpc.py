@@ -7,6 +7,7 @@ solves, with IPOPT through CasADi,
 
     min over u_0 … u_{N-1} in [-1, 1]²
         Σ_{j=1..N} w_p |p_j - p_r(k+j)|² + w_θ · 2 (1 - cos(θ_j - θ_r(k+j)))
+                 + w_v |(v_j, ω_j) - (v_r, ω_r)(k+j)|²
       + Σ_{j=0..N-1} w_u |u_j|² + w_Δ |u_j - u_{j-1}|²
     subject to  s_{j+1} = step(s_j, τ_limit · u_j)          (eqs. 2–3, nominal robot)
                 face_clearance(p_j, obstacle) >= r + inflation   for j = 1 … N, every obstacle
@@ -72,21 +73,32 @@ class NMPCOptions:
         horizon: N, control periods predicted (each ``control_dt`` long), >= 1.
         position_weight: w_p [1/m²].
         heading_weight: w_θ (on 2 (1 - cos e_θ) ≈ e_θ² [rad²]).
+        velocity_weight: w_v on (v - v_r)² [(m/s)²] + (omega - omega_r)² [(rad/s)²]: without
+            it the plan may swing the speed within a period to place the next sample, and a
+            model error (a robot 10 % lighter than the nominal) turns that into a growing
+            oscillation.
         effort_weight: w_u on the normalised torques.
         smoothness_weight: w_Δ on the change of the normalised torques per step.
         inflation: margin kept between the footprint disc and every obstacle [m], >= 0.
         sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
         max_iter: IPOPT's iteration limit per solve, >= 1.
+        detour_range: within this clearance of an obstacle [m], each step also solves from two
+            detour starts (turn left first, turn right first) and keeps the cheapest solution;
+            0 turns them off.
+        detour_turn: the differential normalised torque of the detour starts.
     """
 
     horizon: int = 10
     position_weight: float = 1.0
     heading_weight: float = 0.1
+    velocity_weight: float = 0.1
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
-    inflation: float = 0.03
+    inflation: float = 0.02
     sharpness: float = 60.0
     max_iter: int = 100
+    detour_range: float = 0.3
+    detour_turn: float = 0.2
 
     def __post_init__(self) -> None:
         for name in ("horizon", "max_iter"):
@@ -97,9 +109,12 @@ class NMPCOptions:
         for name in (
             "position_weight",
             "heading_weight",
+            "velocity_weight",
             "effort_weight",
             "smoothness_weight",
             "inflation",
+            "detour_range",
+            "detour_turn",
         ):
             object.__setattr__(self, name, _check_number(name, getattr(self, name), 0.0))
         object.__setattr__(
@@ -158,10 +173,11 @@ class NMPCPolicy(_TaskPolicy):
         limit = robot.torque_limit
         quadrature = dynamics.Quadrature.make(task.control_dt)
         u = ca.SX.sym("u", 2 * n)
-        # Parameters: the measured state (5), the reference poses k+1 … k+N (3 N), u_{-1} (2).
-        p = ca.SX.sym("p", 5 + 3 * n + 2)
+        # Parameters: the measured state (5), the reference (x, y, theta, v, omega) of samples
+        # k+1 … k+N (5 N), u_{-1} (2).
+        p = ca.SX.sym("p", 5 + 5 * n + 2)
         state: model.State = (p[0], p[1], p[2], p[3], p[4])
-        previous = p[5 + 3 * n : 7 + 3 * n]
+        previous = p[5 + 5 * n : 7 + 5 * n]
         halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
         keep_out = robot.footprint_radius + opt.inflation
         cost: Any = 0.0
@@ -176,9 +192,10 @@ class NMPCPolicy(_TaskPolicy):
                 dynamics.Disturbance.off(),
                 quadrature,
             )
-            xr, yr, thr = p[5 + 3 * j], p[6 + 3 * j], p[7 + 3 * j]
+            xr, yr, thr, vr, wr = (p[5 + 5 * j + i] for i in range(5))
             cost += opt.position_weight * ((state[0] - xr) ** 2 + (state[1] - yr) ** 2)
             cost += opt.heading_weight * 2.0 * (1.0 - ca.cos(state[2] - thr))
+            cost += opt.velocity_weight * ((state[3] - vr) ** 2 + (state[4] - wr) ** 2)
             before = previous if j == 0 else u[2 * j - 2 : 2 * j]
             cost += opt.effort_weight * ca.sumsqr(uj) + opt.smoothness_weight * ca.sumsqr(
                 uj - before
@@ -212,6 +229,43 @@ class NMPCPolicy(_TaskPolicy):
 
     # -- acting --------------------------------------------------------------------------
 
+    def _solve(
+        self, params: np.ndarray, guess: np.ndarray, multipliers: dict[str, Any]
+    ) -> tuple[Any, str]:
+        assert self.task is not None
+        n_g = len(self.task.obstacles.polygons) * self.options.horizon
+        solution = self._solver(
+            x0=guess,
+            p=params,
+            lbx=-1.0,
+            ubx=1.0,
+            lbg=np.zeros(n_g),
+            ubg=np.full(n_g, np.inf),
+            **multipliers,
+        )
+        return solution, str(self._solver.stats()["return_status"])
+
+    def _near_obstacle(self, pose: tuple[float, float, float]) -> bool:
+        """Whether the footprint is within ``detour_range`` of an obstacle."""
+        assert self.task is not None
+        if not len(self.task.obstacles.polygons) or self.options.detour_range == 0.0:
+            return False
+        clearance = self.task.obstacles.clearance(
+            pose[0], pose[1], self.task.robot.footprint_radius
+        )
+        return bool(clearance < self.options.detour_range)
+
+    def _turn_guess(self, side: float) -> np.ndarray:
+        """Normalised torques that turn to ``side`` (+1 left) for a third of the horizon, then
+        back for a third, at ``detour_turn``, with a little forward torque."""
+        n = self.options.horizon
+        third = max(1, n // 3)
+        turn = np.zeros(n)
+        turn[:third] = side * self.options.detour_turn
+        turn[third : 2 * third] = -side * self.options.detour_turn
+        forward = 0.01
+        return np.stack([forward - turn, forward + turn], axis=1).ravel()
+
     def _act(self, obs: np.ndarray) -> np.ndarray:
         assert self.task is not None and self.reference is not None
         ref = self.reference
@@ -219,19 +273,21 @@ class NMPCPolicy(_TaskPolicy):
         pose = measured_pose(obs, ref, self.k)
         velocity = (float(obs[6]), float(obs[7]))
         rows = np.minimum(np.arange(self.k + 1, self.k + 1 + n), ref.num_samples - 1)
-        targets = np.stack([ref.x[rows], ref.y[rows], ref.theta[rows]], axis=1).ravel()
+        targets = np.stack(
+            [ref.x[rows], ref.y[rows], ref.theta[rows], ref.v[rows], ref.omega[rows]], axis=1
+        ).ravel()
         params = np.concatenate([pose, velocity, targets, self._previous])
-        n_g = len(self.task.obstacles.polygons) * n
-        solution = self._solver(
-            x0=self._guess,
-            p=params,
-            lbx=-1.0,
-            ubx=1.0,
-            lbg=np.zeros(n_g),
-            ubg=np.full(n_g, np.inf),
-            **self._multipliers,
-        )
-        status = str(self._solver.stats()["return_status"])
+        solution, status = self._solve(params, self._guess, self._multipliers)
+        if self._near_obstacle(pose):
+            # Detour starts: the warm start alone stays in the local minimum of waiting in
+            # front of an obstacle the reference runs through; a plan that first turns left,
+            # and one that first turns right, let IPOPT find the way round either side.
+            for side in (1.0, -1.0):
+                other, other_status = self._solve(params, self._turn_guess(side), {})
+                if other_status in SUCCESS and (
+                    status not in SUCCESS or float(other["f"]) < float(solution["f"])
+                ):
+                    solution, status = other, other_status
         self.solve_status.append(status)
         if status in SUCCESS:
             plan = np.clip(np.asarray(solution["x"], dtype=np.float64).ravel(), -1.0, 1.0)

@@ -1,14 +1,15 @@
 """``python -m baselines.mpc.tune``: choose ``nmpc``'s defaults on the dev split.
 
-A full grid over the horizon N, the heading weight w_θ and the obstacle inflation
-(``NMPCOptions``); the other fields keep their defaults. Every candidate runs ``NMPCPolicy`` for
-the first ``--episodes`` episode seeds of every dev scenario (``baselines.comparison.scenarios``;
-the tuner refuses any other split). Candidates are ranked as the cognitive tuner ranks them
-(``baselines.cognitive.tune.score``): episodes not completed first, then the mean MSE x + MSE y
-over the completed ones, then their mean MSE θ; ties go to the earlier candidate of the grid.
+A full grid over the horizon N, the heading weight w_θ, the velocity weight w_v and the
+obstacle inflation (``NMPCOptions``); the other fields keep their defaults. Every candidate
+runs ``NMPCPolicy`` for the first ``--episodes`` episode seeds of every dev scenario
+(``baselines.comparison.scenarios``; the tuner refuses any other split). Candidates are
+ranked as the cognitive tuner ranks them (``baselines.cognitive.tune.score``): episodes not
+completed first, then the mean MSE x + MSE y over the completed ones, then their mean MSE θ;
+ties go to the earlier candidate of the grid.
 
 The chosen candidate's settings are what ``NMPCOptions`` defaults to; the test
-``tests/mpc/test_tune.py`` checks that the shipped record and the defaults agree. Output:
+``tests/mpc/test_nmpc_tune.py`` checks that the shipped record and the defaults agree. Output:
 ``baselines/mpc/data/tuning.json`` (every candidate's score and per-scenario breakdown) and the
 Markdown block of ``docs/references.md`` between :data:`DOC_BEGIN` and :data:`DOC_END`. Every
 episode is deterministic, so the same command writes the same files whatever ``--workers``.
@@ -46,7 +47,7 @@ DEFAULT_DOC = "docs/references.md"
 DOC_BEGIN = "<!-- nmpc-tune:begin -->"
 DOC_END = "<!-- nmpc-tune:end -->"
 PROG = "python -m baselines.mpc.tune"
-TUNED = ("horizon", "heading_weight", "inflation")
+TUNED = ("horizon", "heading_weight", "velocity_weight", "inflation")
 KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
 
 
@@ -54,8 +55,9 @@ KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated
 class Args:
     """Command-line arguments (see ``--help``)."""
 
-    horizon: tuple[int, ...] = (6, 10, 14)
-    heading_weight: tuple[float, ...] = (0.1, 0.5)
+    horizon: tuple[int, ...] = (6, 10)
+    heading_weight: tuple[float, ...] = (0.1,)
+    velocity_weight: tuple[float, ...] = (0.1, 1.0)
     inflation: tuple[float, ...] = (0.02, 0.04)
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     episodes: int = 3
@@ -69,27 +71,15 @@ def parse_args(argv: list[str] | None = None) -> Args:
     """Parse the command line into :class:`Args`."""
     default = Args()
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
-    parser.add_argument(
-        "--horizon",
-        type=int,
-        nargs="+",
-        default=default.horizon,
-        help="horizons N to try [control periods]",
-    )
-    parser.add_argument(
-        "--heading-weight",
-        type=float,
-        nargs="+",
-        default=default.heading_weight,
-        help="heading weights w_θ to try",
-    )
-    parser.add_argument(
-        "--inflation",
-        type=float,
-        nargs="+",
-        default=default.inflation,
-        help="obstacle inflations to try [m]",
-    )
+    grid_help = {
+        "horizon": (int, "horizons N to try [control periods]"),
+        "heading_weight": (float, "heading weights w_θ to try"),
+        "velocity_weight": (float, "velocity weights w_v to try"),
+        "inflation": (float, "obstacle inflations to try [m]"),
+    }
+    for name, (kind, text) in grid_help.items():
+        flag = "--" + name.replace("_", "-")
+        parser.add_argument(flag, type=kind, nargs="+", default=getattr(default, name), help=text)
     parser.add_argument(
         "--scenarios",
         nargs="+",
@@ -112,17 +102,15 @@ def parse_args(argv: list[str] | None = None) -> Args:
         "--no-progress", dest="progress", action="store_false", help="no progress bar"
     )
     ns = vars(parser.parse_args(argv))
-    for name in ("horizon", "heading_weight", "inflation", "scenarios"):
+    for name in (*TUNED, "scenarios"):
         ns[name] = tuple(ns[name])
     return Args(**ns)
 
 
 def candidates(args: Args) -> list[NMPCOptions]:
     """The grid, in order (horizon slowest); each validated by ``NMPCOptions``."""
-    return [
-        NMPCOptions(horizon=n, heading_weight=w, inflation=i)
-        for n, w, i in itertools.product(args.horizon, args.heading_weight, args.inflation)
-    ]
+    values = [getattr(args, name) for name in TUNED]
+    return [NMPCOptions(**dict(zip(TUNED, c, strict=True))) for c in itertools.product(*values)]
 
 
 def run_episode(job: tuple[NMPCOptions, str, int]) -> dict[str, Any]:
@@ -150,16 +138,17 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         f" {record['seeds_note']}. Ranked by failures, then mean MSE x + y [m²], then mean MSE θ"
         " [rad²] over the completed episodes.",
         "",
-        "| rank | horizon N | w_θ | inflation [m] | failures | MSE x + y | MSE θ | fallbacks |"
-        " median compute [ms] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| rank | horizon N | w_θ | w_v | inflation [m] | failures | MSE x + y | MSE θ |"
+        " fallbacks | median compute [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     ranked = sorted(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
     for rank, c in enumerate(ranked, 1):
         s = c["settings"]
         f, xy, th = c["score"]
         lines.append(
-            f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['inflation']:g} | {f} | "
+            f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['velocity_weight']:g} | "
+            f"{s['inflation']:g} | {f} | "
             f"{xy:.3g} | {th:.3g} | {c['fallbacks']} | {1e3 * c['median_compute_s']:.0f} |"
         )
     chosen = record["chosen"]
@@ -236,7 +225,7 @@ def command_line(args: Args) -> str:
     """The command that reproduces ``args``' files."""
     default = Args()
     parts = [PROG]
-    for name in ("horizon", "heading_weight", "inflation", "scenarios"):
+    for name in (*TUNED, "scenarios"):
         value: Sequence[Any] = getattr(args, name)
         if tuple(value) != tuple(getattr(default, name)):
             shown = " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)

@@ -45,6 +45,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
     args = tune.Args(
         horizon=(4, 6),
         heading_weight=(0.1,),
+        velocity_weight=(1.0,),
         inflation=(0.03,),
         scenarios=("dev-square-obstacle-early",),
         episodes=1,
