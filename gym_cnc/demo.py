@@ -144,7 +144,7 @@ def main(args: Args) -> dict[str, Any]:
         ``terminated``, ``truncated``, ``out`` and ``gif`` (the files written).
 
     """
-    from gym_cnc import rendering
+    from gym_cnc import figures
 
     env = gym.make(
         args.env,
@@ -241,16 +241,16 @@ def main(args: Args) -> dict[str, Any]:
     else:
         print("  collisions       none")
 
-    ax = rendering.plot_episode(task, pose_array, label="demo tracker")
+    ax = figures.plot_episode(task, pose_array, label="demo tracker")
     ax.set_title(
         f"{args.env}: {step} steps, RMS error {rms:.3f} m, {collision_steps} collision step(s)",
         fontsize=9,
     )
-    rendering.save_figure(ax, args.out)
+    figures.save_figure(ax, args.out)
     print(f"\nSaved the episode's picture to {args.out}")
     if args.gif:
         fps = float(unwrapped.metadata.get("render_fps", 10))
-        rendering.save_frames_gif(frames, args.gif, fps=fps)
+        figures.save_frames_gif(frames, args.gif, fps=fps)
         print(f"Saved the animation ({len(frames)} frames) to {args.gif}")
     return summary
 

@@ -1,4 +1,4 @@
-"""Tests of gym_cnc.rendering (live frames, offline figures, GIFs) and of the demo command."""
+"""Tests of gym_cnc.rendering (live frames), gym_cnc.figures (figures, GIFs) and the demo."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 import gym_cnc  # noqa: F401
-from gym_cnc import demo, rendering
+from gym_cnc import demo, figures, rendering
 
 ENV_ID = "gym_cnc/LemniscateObstacle-v0"
 FORWARD = np.array([0.05, 0.05], dtype=np.float32)  # gentle straight acceleration
@@ -172,7 +172,7 @@ def test_missing_matplotlib_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> 
     with pytest.raises(ImportError, match=r"gym-cnc\[render\]"):
         rendering.Renderer("rgb_array")
     with pytest.raises(ImportError, match=r"gym-cnc\[render\]"):
-        rendering.new_axes()
+        figures.new_axes()
 
 
 # -- offline figures -----------------------------------------------------------------------
@@ -195,23 +195,23 @@ def _episode(steps: int) -> tuple[Any, np.ndarray]:
 
 def test_plot_episode_draws_reference_obstacle_path_and_collisions(tmp_path: Path) -> None:
     task, poses = _episode(14)  # the demo tracker drives through the obstacle at t ≈ 4.5 s
-    ax = rendering.plot_episode(task, poses, label="tracker")
+    ax = figures.plot_episode(task, poses, label="tracker")
     labels = ax.get_legend_handles_labels()[1]
     assert labels == ["reference", "obstacle", "tracker", "collision"]
     path_line = next(line for line in ax.get_lines() if line.get_label() == "tracker")
     np.testing.assert_allclose(np.asarray(path_line.get_xydata()), poses[:, :2])
     out = tmp_path / "episode.png"
-    rendering.save_figure(ax, out)
+    figures.save_figure(ax, out)
     assert out.read_bytes()[:8] == PNG_MAGIC
 
 
 def test_plot_episodes_overlays_runs_on_one_task(tmp_path: Path) -> None:
     task, poses = _episode(6)
-    ax = rendering.plot_episodes(task, {"tracker": poses, "positions only": poses[:, :2] + 0.05})
+    ax = figures.plot_episodes(task, {"tracker": poses, "positions only": poses[:, :2] + 0.05})
     labels = ax.get_legend_handles_labels()[1]
     assert labels.count("reference") == 1 and labels.count("obstacle") == 1
     assert "tracker" in labels and "positions only" in labels
-    rendering.save_figure(ax.figure, tmp_path / "overlay.png")
+    figures.save_figure(ax.figure, tmp_path / "overlay.png")
     assert (tmp_path / "overlay.png").read_bytes()[:8] == PNG_MAGIC
 
 
@@ -219,7 +219,7 @@ def test_plot_episodes_overlays_runs_on_one_task(tmp_path: Path) -> None:
 def test_plot_episode_rejects_bad_poses(bad: np.ndarray) -> None:
     task, _ = _episode(1)
     with pytest.raises(ValueError, match="poses"):
-        rendering.plot_episode(task, bad)
+        figures.plot_episode(task, bad)
 
 
 def test_save_frames_gif_writes_every_frame(tmp_path: Path) -> None:
@@ -233,18 +233,18 @@ def test_save_frames_gif_writes_every_frame(tmp_path: Path) -> None:
         frames.append(env.render())
     env.close()
     out = tmp_path / "episode.gif"
-    rendering.save_frames_gif(frames, out, fps=10)
+    figures.save_frames_gif(frames, out, fps=10)
     with Image.open(out) as gif:
         assert gif.n_frames == 4
         assert gif.size == (frames[0].shape[1], frames[0].shape[0])
     with pytest.raises(ValueError, match="shape"):
-        rendering.save_frames_gif([frames[0], frames[0][:-1]], out)
+        figures.save_frames_gif([frames[0], frames[0][:-1]], out)
     with pytest.raises(ValueError, match="uint8"):
-        rendering.save_frames_gif([frames[0].astype(np.float32)], out)
+        figures.save_frames_gif([frames[0].astype(np.float32)], out)
     with pytest.raises(ValueError, match="empty"):
-        rendering.save_frames_gif([], out)
+        figures.save_frames_gif([], out)
     with pytest.raises(ValueError, match="fps"):
-        rendering.save_frames_gif(frames, out, fps=0)
+        figures.save_frames_gif(frames, out, fps=0)
 
 
 # -- the demo ------------------------------------------------------------------------------

@@ -25,7 +25,7 @@ from baselines.comparison.jobs import JobResult
 from baselines.comparison.scenarios import SCENARIOS
 from baselines.comparison.summary import Row
 from baselines.policies import POLICIES
-from gym_cnc.rendering import plot_episode, plot_task
+from gym_cnc.figures import plot_episode, plot_task
 
 # tab10 without its grey (C7), which is the reference's colour.
 _PALETTE = ("C0", "C1", "C2", "C3", "C4", "C5", "C6", "C8", "C9")

@@ -47,7 +47,7 @@ def plot_learning_curve(csv_path: Path, out: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from gym_cnc.rendering import save_figure
+    from gym_cnc.figures import save_figure
 
     curve = read_curve(csv_path)
     if not curve.get("timesteps"):
@@ -82,7 +82,7 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from gym_cnc.rendering import save_figure
+    from gym_cnc.figures import save_figure
 
     families = _families(models_dir, "evaluations.csv")
     envs = sorted({env for _, env in families})
