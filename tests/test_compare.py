@@ -546,3 +546,28 @@ def test_seed_rows_take_the_median_over_training_seeds() -> None:
     assert [e["collided"] for e in row["per_seed"]] == [0, 1, 0]
     lines = report.seed_lines([row])
     assert any(line.startswith("| lemniscate | ppo | 3 |") and "| no |" in line for line in lines)
+
+
+def test_the_shipped_oracle_is_the_floor_of_every_episode() -> None:
+    """In the committed results, no episode of any policy tracks better than the oracle's.
+
+    The oracle minimises MSE x + MSE y + MSE θ of the same episode (same seed: the same
+    disturbance and start), so a policy below it means the optimisation stopped short of the
+    optimum; the comparison's numbers would then not be a floor (baselines/mpc/oracle.py).
+    """
+    rows = report.read_episodes(ROOT / "results" / "episodes.csv")
+    total = {
+        (r["policy"], r["scenario"], r["episode_seed"], r["train_seed"]): float(r["mse_x"])
+        + float(r["mse_y"])
+        + float(r["mse_theta"])
+        for r in rows
+        if r["completed"] == "1"
+    }
+    floor = {(s, e): v for (p, s, e, _), v in total.items() if p == "oracle"}
+    assert floor, "no oracle episode in results/episodes.csv"
+    below = [
+        (key, value, floor[key[1:3]])
+        for key, value in total.items()
+        if key[0] != "oracle" and key[1:3] in floor and value < floor[key[1:3]] * (1 - 1e-9)
+    ]
+    assert not below, below[:5]
