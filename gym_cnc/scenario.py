@@ -25,9 +25,8 @@ Scenario file (YAML; every key optional, unknown keys are errors)::
 
 **Limits.** A scenario file may be at most :data:`MAX_SCENARIO_FILE_BYTES` (1 MB) of UTF-8 text
 with no key twice in a mapping, and a scenario at most ``gym_cnc.obstacles.MAX_OBSTACLES``
-(1000) obstacles: a 12 MB file of 200 000 obstacles took minutes to load, and every step
-checks every obstacle. An episode lasts at most ``gym_cnc.trajectories.MAX_EPISODE_STEPS``
-control periods.
+(1000) obstacles: loading time grows with the file, and every step checks every obstacle. An
+episode lasts at most ``gym_cnc.trajectories.MAX_EPISODE_STEPS`` control periods.
 
 **Numbers in YAML.** PyYAML follows YAML 1.1, which reads ``1e-7`` (an exponent, no dot) as the
 string ``'1e-7'``; write ``1.0e-7``. A string is refused wherever a number is expected (the

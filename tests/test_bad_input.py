@@ -250,7 +250,7 @@ def test_an_episode_too_long_to_allocate_is_refused_before_allocating() -> None:
 
 
 def test_scenario_file_size_is_limited(tmp_path: Path) -> None:
-    # A 100 MB comment took 142 s to parse.
+    # The limit bounds the parsing time, which grows with the file's size.
     path = scenario_file(tmp_path, "# " + "x" * MAX_SCENARIO_FILE_BYTES + "\n", name="big.yaml")
     with pytest.raises(ValueError, match=r"big\.yaml.*larger than MAX_SCENARIO_FILE_BYTES"):
         TrackingEnv(scenario=path)
