@@ -277,7 +277,7 @@ class Quadrature:
         unit, unit_w = np.polynomial.legendre.leggauss(nodes)
         h = dt / panels
         # float(): leggauss returns numpy scalars, which leaked into the float (xp=math) state
-        # through x and y and slow the single environment's hot path (docs/paper-notes.md §8).
+        # through x and y and slow the single environment's hot path (docs/performance.md).
         offsets = [float((p + 0.5 * (u + 1.0)) * h) for p in range(panels) for u in unit]
         weights = [float(0.5 * h * w) for _ in range(panels) for w in unit_w]
         return cls(dt=float(dt), offsets=tuple(offsets), weights=tuple(weights))

@@ -1,7 +1,7 @@
 """Planar geometry: angle wrapping, frame rotation and convex-polygon queries.
 
 Pure functions with no state. Scalar versions work on plain Python floats (the single
-environment's hot path, see ``docs/paper-notes.md`` §8); the ``*_batch`` versions work on numpy
+environment's hot path, see ``docs/performance.md``); the ``*_batch`` versions work on numpy
 arrays (the vector environment and the planners).
 
 Polygons are ``(N, 2)`` arrays of vertices in metres, convex and counter-clockwise after

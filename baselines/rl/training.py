@@ -58,7 +58,7 @@ and renamed (:func:`baselines.files.atomic_dir`); ``model.zip``, ``obs_norm.npz`
 ``run.json`` says ``"finished"``.
 
 Training is deterministic for a given seed on one machine: torch runs on one CPU thread
-(``torch.set_num_threads(1)``, which ``docs/paper-notes.md`` §8 records as never slower here) and
+(``torch.set_num_threads(1)``, which ``docs/performance.md`` records as never slower here) and
 every random draw comes from the seeded algorithm and environments.
 """
 
