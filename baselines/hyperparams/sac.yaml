@@ -1,21 +1,33 @@
 # SAC hyperparameters (see baselines/rl/hyperparams.py for the keys).
 #
-# Why these values:
-# - One gradient step per environment step with 64-64 networks: SAC's cost here is the
-#   gradient steps (~180 steps/s on one core), so 60 k steps take ~6 min. A trial run of 20 k
-#   steps on Lemniscate-v0 already reached MSE 0.0033 m², 0.0023 m², 0.059 rad².
+# Why these values (every check below was scored on the dev scenarios that train.py evaluates
+# on, eval_on: dev, never on a test one):
+# - action_mode velocity (gym_cnc/actions.py), as for PPO (see ppo.yaml): the policy commands
+#   (v, omega) and a servo turns the command into wheel torques.
+# - One gradient step per environment step with 64-64 networks: SAC's cost is the gradient
+#   steps (~150 steps/s on a free core, far fewer on a shared one), so the budget is small:
+#   12 k steps on the paths without obstacle. Seed 0 of `python -m baselines.rl.sweep --algos
+#   sac --envs gym_cnc/Lemniscate-v0 gym_cnc/Square-v0 --seeds 0 --ship` evaluated at dev
+#   lemniscate MSE (0.0017, 0.0021, 0.025) after 6 k steps and (0.0005, 0.0015, 0.009) after
+#   8 k (the one shipped, keep: best), and at dev square (0.0043, 0.0042, 0.061) after 10 k and
+#   (0.0099, 0.0094, 0.049) after 12 k (shipped: the best is the lowest MSE sum, and θ, whose
+#   error at the square's corners dominates, kept falling; PPO after 150 k steps: θ 0.022).
 # - learning_rate 1e-3 (SB3's default is 3e-4), batch 256: a small, smooth task in a short
 #   budget; a larger step is our choice, not a measured optimum.
 # - gamma 0.98: a ~50-step (25 s) horizon, as for PPO.
-# - learning_starts 2000: 20 random lemniscate episodes to fill the buffer first.
-# - SAC's tanh-squashed Gaussian starts near zero torque and tunes its own entropy, so the
-#   over-powered linear axis (see ppo.yaml) needs no special handling.
+# - learning_starts 2000: uniform-random commands to fill the buffer first.
+# - keep: best on the dev scenarios derived from the id (2 episodes each), evaluated every
+#   2 k steps: an evaluation with a collision or an early end ranks below any clean one, then
+#   the MSE sum.
 default:
-  timesteps: 60000
+  timesteps: 12000
   n_envs: 1
   normalize: true
-  eval_freq: 5000
-  checkpoint_freq: 20000
+  eval_freq: 2000
+  eval_episodes: 2
+  checkpoint_freq: 4000
+  keep: best
+  env_kwargs: {action_mode: velocity}
   learning_rate: 1.0e-3
   buffer_size: 200000
   learning_starts: 2000
@@ -27,6 +39,29 @@ default:
   policy_kwargs:
     net_arch: [64, 64]
 
+# The obstacle ids: from scratch (as PPO), trained without ending the episode on contact (the
+# collision term, -10 per step in contact, still applies), so that a collision is a cost to
+# reduce by steering around rather than an episode end to flee. Evaluation uses the dev
+# scenarios, which do terminate. 15 k steps is what the time allowed, not enough: seed 0
+# (`python -m baselines.rl.sweep --algos sac --envs gym_cnc/LemniscateObstacle-v0
+# gym_cnc/SquareObstacle-v0 --seeds 0 --ship`) on LemniscateObstacle-v0 was clean only at
+# 4 k-6 k and 10 k steps (best: MSE 0.053, 0.021, 0.078 at 10 k) and collided in 2 of its 6
+# dev episodes at 8 k, 12 k and 14 k; on SquareObstacle-v0 not one evaluation up to 15 k was
+# clean (shipped: 10 k steps, MSE 0.013, 0.022, 0.12, 2 of 6 episodes collided). Warm starts
+# from the same seed's run without the obstacle (init_from, zero_unseen, prefill 2000,
+# learning_starts 0, lr 1e-4, 6 k steps, evaluated every 1 k) were no better: on
+# LemniscateObstacle-v0 it failed 5 of 6 dev episodes at 1 k and was clean from 3 k with θ MSE
+# 0.10-0.53 (at 5 k: 0.011, 0.020, 0.13); on SquareObstacle-v0 it failed at least 3 of 6 dev
+# episodes in every evaluation.
+gym_cnc/LemniscateObstacle-v0:
+  timesteps: 15000
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+gym_cnc/SquareObstacle-v0:
+  timesteps: 15000
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+
+# RandomTracking-v0 is not retrained in velocity mode yet: this section reproduces the shipped
+# torque-mode seed-0 model (action_mode: torque, stated because the default is velocity).
 # A new reference, start offset and obstacles every episode: more steps (~25 min) for the
 # variety, and the mean over the dev scenarios (eval_on: dev) rather than one episode. It has
 # obstacles, so it trains without collision termination too (see below).
@@ -38,48 +73,5 @@ gym_cnc/RandomTracking-v0:
   eval_freq: 10000
   eval_episodes: 2
   checkpoint_freq: 100000
-  env_kwargs: {terminate_on_collision: false}
-  keep: best
-
-# The obstacle ids: train without ending the episode on contact (the collision term, -10 per
-# step in contact, still applies), so that a collision is a cost to reduce by steering around
-# rather than an episode end to flee. With termination, SAC's first LemniscateObstacle-v0 run
-# (60 k steps) learnt to back away from the obstacle and lose the reference (MSE x 1.3 m²).
-# Evaluation, during training and after, uses the dev scenarios of the comparison derived from
-# the id (eval_on: dev, the default), which do terminate.
-#
-# And warm-start from the shipped model of the same path without the obstacle (init_from): the
-# reference runs through the obstacle, so from scratch the agent meets the collision penalty
-# before it can track, and SAC's first run without termination (35 k steps) still ended up
-# about 1 m from the path (MSE x 1.3 m²). Starting from a tracker, it only has to learn the
-# detour. The model of the plain id must be trained and shipped first.
-#
-# Fine-tuning is unstable. With a fresh replay buffer of the tracker's own transitions the
-# critic soon over-fits them and the policy collapses: SAC on LemniscateObstacle-v0 (lr 1e-4,
-# the buffer pre-filled with 2 k steps of the warm-started policy) evaluated at MSE 0.0077,
-# 0.026 m², 0.017 rad², no collision, 10 cm clearance after 2 k steps and was 2 m off the path
-# by 3 k; SB3's uniform-random warm-up (learning_starts) instead drives the tracker off at
-# once. So: prefill 2 k steps of the policy's own actions, learn from the first step at
-# lr 1e-4, a short run (10 k steps) evaluated every 1 k, and ship the best evaluation
-# (keep: best; a collision or an early end ranks below any clean run, then the MSE sum),
-# selected on the dev scenarios derived from the id, 2 episodes each (eval_episodes: 2).
-gym_cnc/LemniscateObstacle-v0:
-  env_kwargs: {terminate_on_collision: false}
-  init_from: gym_cnc/Lemniscate-v0
-  timesteps: 10000
-  eval_freq: 1000
-  prefill: 2000
-  learning_starts: 0
-  learning_rate: 1.0e-4
-  eval_episodes: 2
-  keep: best
-gym_cnc/SquareObstacle-v0:
-  env_kwargs: {terminate_on_collision: false}
-  init_from: gym_cnc/Square-v0
-  timesteps: 10000
-  eval_freq: 1000
-  prefill: 2000
-  learning_starts: 0
-  learning_rate: 1.0e-4
-  eval_episodes: 2
+  env_kwargs: {action_mode: torque, terminate_on_collision: false}
   keep: best
