@@ -12,7 +12,7 @@ never needs them. Without them every entry point raises an ``ImportError`` namin
 * :func:`save_frames_gif` writes ``rgb_array`` frames as an animated GIF.
 * The colours, :func:`draw_task_layer` (reference and obstacles), :func:`style_axes`,
   :func:`arrow_length` and :func:`agg_figure` are shared with the live view, so that a frame and
-  a figure look alike.
+  a figure look alike; :func:`draw_collisions` (the red crosses) with the comparison's figures.
 
 >>> import gymnasium as gym, gym_cnc
 >>> env = gym.make("gym_cnc/Lemniscate-v0")
@@ -136,6 +136,21 @@ def draw_task_layer(ax: Axes, task: Task, reference_zorder: float = 3.5) -> None
         )
 
 
+def draw_collisions(ax: Axes, positions: ArrayLike, label: str | None = None) -> None:
+    """Red crosses at ``positions``, (K, 2+) (x, y) [m] where the footprint touches an obstacle."""
+    xy = np.asarray(positions, dtype=np.float64)
+    ax.plot(
+        xy[:, 0],
+        xy[:, 1],
+        linestyle="none",
+        marker="x",
+        markersize=6,
+        color=TARGET_COLOR,
+        zorder=6,
+        label=label,
+    )
+
+
 def plot_task(task: Task, ax: Axes | None = None) -> Axes:
     """Draw a task's reference (dashed) and obstacles (filled) on equal-aspect axes.
 
@@ -220,16 +235,7 @@ def plot_episode(
         hit = task.obstacles.contains(array[:, :2], margin=radius)
         if hit.any():
             labels = ax.get_legend_handles_labels()[1]
-            ax.plot(
-                array[hit, 0],
-                array[hit, 1],
-                linestyle="none",
-                marker="x",
-                markersize=6,
-                color=TARGET_COLOR,
-                zorder=6,
-                label=None if "collision" in labels else "collision",
-            )
+            draw_collisions(ax, array[hit], None if "collision" in labels else "collision")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     return ax

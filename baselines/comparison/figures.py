@@ -4,10 +4,12 @@
 completed over the randomised test scenarios, with their 95 % stratified bootstrap intervals
 (:func:`baselines.comparison.summary.aggregate`).
 
-Each scenario figure shows one episode of every policy (an RL family's first training seed): the
-paths over the reference and the obstacles (with the re-planned references dotted), the tracking
-error |p_r - p| over time, the linear and angular velocities, and the left and right wheel
-torques (held over each control period). A policy keeps its colour in every figure. The PNGs
+Each scenario figure shows one episode of every policy (an RL family's first training seed) as
+small multiples: one path panel per policy over the reference and the obstacles (with the
+re-planned reference dotted), all with the same limits, the reference's bounds plus a margin; a
+path that leaves them is clipped, marked by a triangle where it crosses the edge and named in the
+panel's title. Below, the tracking error |p_r - p| of every policy over time on a log axis. A
+policy keeps its colour (tab20 without its greys) in every figure. The PNGs
 carry no software or date metadata and Agg draws the same pixels for the same data, so the same
 seeds give the same bytes with the same matplotlib and fonts.
 """
@@ -25,32 +27,132 @@ from baselines.comparison.jobs import JobResult
 from baselines.comparison.scenarios import SCENARIOS
 from baselines.comparison.summary import Row
 from baselines.policies import POLICIES
-from gym_cnc.figures import plot_episode, plot_task
 
-# tab10 without its grey (C7), which is the reference's colour.
-_PALETTE = ("C0", "C1", "C2", "C3", "C4", "C5", "C6", "C8", "C9")
-_MARGIN = 0.4  # [m] shown around the reference in the path panel
+# tab20 without its greys (the reference's colour): the nine dark hues, then their light pairs,
+# so that the first nine policies differ in hue and every policy keeps its own colour.
+_PALETTE = (
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#bcbd22",
+    "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#f7b6d2",
+    "#dbdb8d", "#9edae5",
+)  # fmt: skip
+MARGIN = 0.4  # [m] shown around the reference's bounds in every path panel
+COLUMNS = 4  # path panels per row
 COLORS: dict[str, str] = {name: _PALETTE[i % len(_PALETTE)] for i, name in enumerate(POLICIES)}
 
 
-def _figure() -> Any:
+def _figure(width: float = 15.0, height: float = 9.5) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(15.0, 9.5), dpi=100, layout="constrained")
+    figure = Figure(figsize=(width, height), dpi=100, layout="constrained")
     FigureCanvasAgg(figure)
     return figure
 
 
+def view_limits(task: Any) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) [m] of every path panel: the reference's bounds plus :data:`MARGIN`."""
+    x0, x1, y0, y1 = task.reference.bounds()
+    return x0 - MARGIN, x1 + MARGIN, y0 - MARGIN, y1 + MARGIN
+
+
+def _outside(xy: np.ndarray, limits: tuple[float, float, float, float]) -> np.ndarray:
+    x0, x1, y0, y1 = limits
+    return (xy[:, 0] < x0) | (xy[:, 0] > x1) | (xy[:, 1] < y0) | (xy[:, 1] > y1)
+
+
+def _notes(task: Any, result: JobResult, limits: tuple[float, float, float, float]) -> list[str]:
+    """The notes of a panel's title: collided, left arena, stopped early (else), left the view."""
+    episode = result.episode
+    assert episode is not None, result.job
+    notes = []
+    if bool(np.any(episode.collided)):
+        notes.append("collided")
+    ax0, ax1, ay0, ay1 = task.arena
+    x, y = episode.pose[-1, :2]
+    if not (ax0 <= x <= ax1 and ay0 <= y <= ay1):
+        notes.append("left arena")
+    elif episode.terminated and not notes:
+        notes.append("stopped early")
+    if bool(np.any(_outside(episode.pose[:, :2], limits))):
+        notes.append("left the view")
+    return notes
+
+
+def _path_panel(
+    ax: Any, task: Any, result: JobResult, limits: tuple[float, float, float, float]
+) -> None:
+    """One policy's path over the reference, clipped to ``limits``; exits marked at the edge."""
+    from matplotlib.patches import Circle
+
+    from gym_cnc.figures import draw_collisions, draw_task_layer, style_axes
+
+    episode = result.episode
+    assert episode is not None, result.job
+    name = result.job.policy
+    color = COLORS[name]
+    draw_task_layer(ax, task)
+    if result.followed is not None:
+        xy = result.followed
+        ax.plot(xy[:, 0], xy[:, 1], color="k", linestyle=":", linewidth=1.1, zorder=3.6)
+    pose = episode.pose
+    ax.plot(pose[:, 0], pose[:, 1], color=color, linewidth=1.6, zorder=3)
+    ax.plot(pose[0, 0], pose[0, 1], marker="o", markersize=5, color=color, zorder=4)
+    radius = task.robot.footprint_radius
+    ax.add_patch(
+        Circle(
+            tuple(pose[-1, :2]),
+            radius,
+            facecolor=color,
+            edgecolor="k",
+            alpha=0.6,
+            linewidth=0.8,
+            zorder=4,
+        )
+    )
+    hit = np.asarray(episode.collided, dtype=bool)
+    if hit.any():
+        draw_collisions(ax, pose[hit])
+    x0, x1, y0, y1 = limits
+    outside = _outside(pose[:, :2], limits)
+    if outside.any():
+        # Where the path first leaves the view: a triangle on the edge, pointing outwards.
+        k = int(np.argmax(outside))
+        x, y = pose[k, :2]
+        cx, cy = float(np.clip(x, x0, x1)), float(np.clip(y, y0, y1))
+        marker = ">" if x > x1 else "<" if x < x0 else "^" if y > y1 else "v"
+        ax.plot(
+            cx,
+            cy,
+            marker=marker,
+            markersize=10,
+            color=color,
+            markeredgecolor="k",
+            clip_on=False,
+            zorder=7,
+        )
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal", adjustable="box")
+    style_axes(ax)
+    notes = _notes(task, result, limits)
+    ax.set_title(
+        "\n".join([name, *([", ".join(notes)] if notes else [])]), fontsize=10, color=color
+    )
+
+
 def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
     """The figure of ``scenario`` from jobs that kept their episode (one per policy).
+
+    One path panel per policy, :data:`COLUMNS` to a row, all with the same limits
+    (:func:`view_limits`), then the tracking error of every policy on a log axis.
 
     Args:
         scenario: a scenario name.
         results: the kept episodes, in the policy order of the legend.
 
     Returns:
-        A matplotlib ``Figure`` on an Agg canvas (no pyplot state).
+        A matplotlib ``Figure`` on an Agg canvas (no pyplot state); its first ``len(results)``
+        axes are the path panels, in the order of ``results``, the last the tracking error.
     """
     spec = SCENARIOS[scenario]
     seed = results[0].job.episode_seed
@@ -59,86 +161,42 @@ def scenario_figure(scenario: str, results: Sequence[JobResult]) -> Any:
     task = env.unwrapped.task  # type: ignore[attr-defined]
     env.close()
 
-    figure = _figure()
-    grid = figure.add_gridspec(3, 3)
-    path_ax = figure.add_subplot(grid[0:2, 0:2])
-    error_ax = figure.add_subplot(grid[0, 2])
-    speed_ax = figure.add_subplot(grid[1, 2], sharex=error_ax)
-    turn_ax = figure.add_subplot(grid[2, 2], sharex=error_ax)
-    left_ax = figure.add_subplot(grid[2, 0], sharex=error_ax)
-    right_ax = figure.add_subplot(grid[2, 1], sharex=error_ax, sharey=left_ax)
-
-    plot_task(task, path_ax)
-    # Policies with the same PSO seed usually re-plan the same detour: draw each one once.
-    replanned: list[tuple[np.ndarray, list[str]]] = []
-    for result in results:
-        if result.followed is None:
-            continue
-        for xy, names in replanned:
-            if np.array_equal(xy, result.followed):
-                names.append(result.job.policy)
-                break
-        else:
-            replanned.append((result.followed, [result.job.policy]))
-    for xy, names in replanned:
-        path_ax.plot(
-            xy[:, 0],
-            xy[:, 1],
-            color=COLORS[names[0]],
-            linestyle=":",
-            linewidth=1.2,
-            label=f"re-planned ({', '.join(names)})",
-            zorder=3.6,
-        )
-    errors: list[np.ndarray] = []
-    speeds: list[np.ndarray] = []
-    turns: list[np.ndarray] = []
+    limits = view_limits(task)
+    rows = -(-len(results) // COLUMNS)
+    aspect = (limits[3] - limits[2]) / (limits[1] - limits[0])
+    panel_height = 15.0 / COLUMNS * min(max(aspect, 0.35), 1.0) + 0.45
+    figure = _figure(15.0, rows * panel_height + 3.6)
+    grid = figure.add_gridspec(rows + 1, COLUMNS, height_ratios=[panel_height] * rows + [3.0])
+    for i, result in enumerate(results):
+        ax = figure.add_subplot(grid[i // COLUMNS, i % COLUMNS])
+        _path_panel(ax, task, result, limits)
+    error_ax = figure.add_subplot(grid[rows, :])
     for result in results:
         episode = result.episode
         assert episode is not None, result.job
-        name = result.job.policy
-        color = COLORS[name]
-        plot_episode(task, episode.pose, path_ax, label=name, color=color, draw_task=False)
-        t = episode.time
         error = np.hypot(*(episode.reference_pose[:, :2] - episode.pose[:, :2]).T)
-        errors.append(error)
-        speeds.append(episode.velocity[:, 0])
-        turns.append(episode.velocity[:, 1])
-        error_ax.plot(t, error, color=color, linewidth=1.2)
-        speed_ax.plot(t, episode.velocity[:, 0], color=color, linewidth=1.2)
-        turn_ax.plot(t, episode.velocity[:, 1], color=color, linewidth=1.2)
-        if len(episode.torque):
-            for ax, column in ((left_ax, 0), (right_ax, 1)):
-                ax.step(t[:-1], episode.torque[:, column], where="post", color=color, lw=1.0)
-
-    legend = path_ax.get_legend()
-    if legend is not None:
-        legend.remove()
-    handles, labels = path_ax.get_legend_handles_labels()
-    figure.legend(handles, labels, loc="outside upper center", ncols=7, fontsize=9, frameon=False)
-    path_ax.set_title(f"{scenario}: paths (seed {seed}; o start, disc end, x collision)")
-    # A policy that leaves the arena would shrink everyone else's path and curves to a dot:
-    # show the task's surroundings, and clip the curves to what the tracking policies reach.
-    x0, x1, y0, y1 = task.reference.bounds()
-    path_ax.set_xlim(x0 - _MARGIN, x1 + _MARGIN)
-    path_ax.set_ylim(y0 - _MARGIN, y1 + _MARGIN)
-    path_ax.set_aspect("equal", adjustable="box")
-    for ax, curves in ((error_ax, errors), (speed_ax, speeds), (turn_ax, turns)):
-        values = np.abs(np.concatenate(curves)) if curves else np.zeros(1)
-        bound = 1.2 * max(float(np.quantile(values, 0.98)), 1e-3)
-        ax.set_ylim(0.0 if ax is error_ax else -bound, bound)
-    for ax, title, unit in (
-        (error_ax, "tracking error |p_r - p|", "[m]"),
-        (speed_ax, "linear velocity v", "[m/s]"),
-        (turn_ax, "angular velocity ω", "[rad/s]"),
-        (left_ax, "left wheel torque τ_L", "[N·m]"),
-        (right_ax, "right wheel torque τ_R", "[N·m]"),
-    ):
-        ax.set_title(title, fontsize=10)
-        ax.set_ylabel(unit)
-        ax.grid(True, color="0.9", linewidth=0.6)
-    for ax in (turn_ax, left_ax, right_ax):
-        ax.set_xlabel("t [s]")
+        name = result.job.policy
+        # An exact zero has no place on a log axis: leave it out rather than clip it.
+        error_ax.plot(
+            episode.time, np.where(error > 0, error, np.nan), color=COLORS[name], lw=1.3, label=name
+        )
+    error_ax.set_yscale("log")
+    error_ax.set_title("tracking error |p_r - p|", fontsize=10)
+    error_ax.set_ylabel("[m]")
+    error_ax.set_xlabel("t [s]")
+    error_ax.grid(True, which="both", color="0.9", linewidth=0.6)
+    figure.legend(
+        *error_ax.get_legend_handles_labels(),
+        loc="outside lower center",
+        ncols=-(-len(results) // -(-len(results) // 8)),  # rows of at most 8, balanced
+        fontsize=9,
+        frameon=False,
+    )
+    figure.suptitle(
+        f"{scenario} (seed {seed}): reference grey dashed, re-planned path black dotted, "
+        "o start, disc end, x collision, triangle where the path leaves the view",
+        fontsize=11,
+    )
     return figure
 
 
