@@ -458,7 +458,7 @@ def readme_lines(
         lines += ["### The paper's scenarios", "", *scenario_lines(paper, "####")]
     for figure in figures[1:]:
         lines += [
-            f"![{figure.stem}: every controller's path, error, velocities and wheel torques]"
+            f"![{figure.stem}: every controller's path in its own panel, and the tracking errors]"
             f"({figure.as_posix()})",
             "",
         ]
