@@ -7,7 +7,9 @@ minimising eq. 6, reports eq. 6 on the training set, on a held-out PRBS record a
 lemniscate-tracking run, and writes the weights. Same seed and arguments → byte-identical file
 on the same machine and numpy/OpenBLAS build (the command line runs BLAS on one thread; other
 thread counts or CPUs change the weights in the ~10th digit). The shipped
-``data/identifier.npz`` is the default run.
+``baselines/cognitive/data/identifier.npz`` is the default run written with
+``--out baselines/cognitive/data/identifier.npz``; without ``--out`` the weights go to
+``identifier.npz`` in the working directory, so a rerun never overwrites the shipped file.
 
 **Excitation (open in the paper).** The plant has no friction, so a torque PRBS integrates into a
 velocity random walk. We excite through *velocity commands* instead: each channel
@@ -85,7 +87,11 @@ class Args:
     seed: int = dataclasses.field(default=0, metadata={"help": "random seed (data and weights)"})
     epochs: int = dataclasses.field(default=300, metadata={"help": "optimiser epochs"})
     out: str = dataclasses.field(
-        default=str(idf.DEFAULT_WEIGHTS), metadata={"help": "weights file to write (.npz)"}
+        default="identifier.npz",
+        metadata={
+            "help": "weights file to write (.npz); the shipped one is "
+            "baselines/cognitive/data/identifier.npz"
+        },
     )
     hidden_size: int = dataclasses.field(default=8, metadata={"help": "H, hidden/context units"})
     alpha: float = dataclasses.field(default=0.5, metadata={"help": "context self-connection"})

@@ -327,3 +327,9 @@ def test_cli_parses_arguments() -> None:
     )
     with pytest.raises(ValueError, match="optimizer"):
         tr.main(dataclasses.replace(args, optimizer="adam"))
+
+
+def test_a_default_retrain_does_not_overwrite_the_shipped_weights() -> None:
+    default = Path(tr.Args().out).resolve()
+    assert default != Path(idf.DEFAULT_WEIGHTS).resolve()
+    assert Path(tr.parse_args(["--out", "x.npz"]).out) == Path("x.npz")
