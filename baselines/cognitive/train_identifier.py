@@ -406,4 +406,6 @@ def parse_args(argv: Sequence[str] | None = None) -> Args:
 
 
 if __name__ == "__main__":
-    main(parse_args())
+    from baselines.cli import run
+
+    run(lambda: main(parse_args()), "python -m baselines.cognitive.train_identifier")

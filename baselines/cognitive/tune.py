@@ -694,4 +694,6 @@ def main(args: Args) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main(parse_args())
+    from baselines.cli import run
+
+    run(lambda: main(parse_args()), "python -m baselines.cognitive.tune")

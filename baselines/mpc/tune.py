@@ -236,4 +236,6 @@ def command_line(args: Args) -> str:
 
 
 if __name__ == "__main__":
-    main(parse_args())
+    from baselines.cli import run
+
+    run(lambda: main(parse_args()), "python -m baselines.mpc.tune")

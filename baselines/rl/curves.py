@@ -228,4 +228,6 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from baselines.cli import run
+
+    run(main, "python -m baselines.rl.curves")

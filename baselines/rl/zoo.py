@@ -231,4 +231,6 @@ def main(args: Args) -> list[Path]:
 
 
 if __name__ == "__main__":
-    main(parse_args())
+    from baselines.cli import run
+
+    run(lambda: main(parse_args()), "python -m baselines.rl.zoo")
