@@ -12,6 +12,8 @@
 #   8 k (the one shipped, keep: best), and at dev square (0.0043, 0.0042, 0.061) after 10 k and
 #   (0.0099, 0.0094, 0.049) after 12 k (shipped: the best is the lowest MSE sum, and θ, whose
 #   error at the square's corners dominates, kept falling; PPO after 150 k steps: θ 0.022).
+#   Over the seeds shipped, the kept dev evaluations were lemniscate θ MSE 0.007-0.013 (x, y
+#   below 0.002) and square θ 0.033-0.063 (x, y 0.004-0.013): more steps would help the square.
 # - learning_rate 1e-3 (SB3's default is 3e-4), batch 256: a small, smooth task in a short
 #   budget; a larger step is our choice, not a measured optimum.
 # - gamma 0.98: a ~50-step (25 s) horizon, as for PPO.
@@ -52,7 +54,8 @@ default:
 # learning_starts 0, lr 1e-4, 6 k steps, evaluated every 1 k) were no better: on
 # LemniscateObstacle-v0 it failed 5 of 6 dev episodes at 1 k and was clean from 3 k with θ MSE
 # 0.10-0.53 (at 5 k: 0.011, 0.020, 0.13); on SquareObstacle-v0 it failed at least 3 of 6 dev
-# episodes in every evaluation.
+# episodes in every evaluation. Seed 1 on LemniscateObstacle-v0 was clean only at 4 k steps
+# (MSE 0.097, 0.41, 0.14: shipped, as failures rank first) and failed 1 to 4 of 6 later.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 15000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
