@@ -13,7 +13,7 @@
 #   (0.0099, 0.0094, 0.049) after 12 k (shipped: the best is the lowest MSE sum, and θ, whose
 #   error at the square's corners dominates, kept falling; PPO after 150 k steps: θ 0.022).
 #   Over the seeds shipped, the kept dev evaluations were lemniscate θ MSE 0.007-0.013 (x, y
-#   below 0.002) and square θ 0.033-0.063 (x, y 0.004-0.013): more steps would help the square.
+#   below 0.002) and square θ 0.033-0.066 (x, y 0.004-0.013): more steps would help the square.
 # - learning_rate 1e-3 (SB3's default is 3e-4), batch 256: a small, smooth task in a short
 #   budget; a larger step is our choice, not a measured optimum.
 # - gamma 0.98: a ~50-step (25 s) horizon, as for PPO.
