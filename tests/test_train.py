@@ -287,9 +287,11 @@ def test_env_kwargs_reach_the_training_copies_only(tmp_path: Path) -> None:
     assert settings["env_kwargs"] == {"terminate_on_collision": False}
     venv = make_vec_env("gym_cnc/SquareObstacle-v0", 2, 0, True, settings["env_kwargs"])
     assert [e.unwrapped.terminate_on_collision for e in venv.venv.envs] == [False, False]
+    # The shipped settings: an id's env_kwargs replace the default's (they are not merged).
     shipped = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")
-    assert shipped["env_kwargs"] == {"terminate_on_collision": False}
-    assert "env_kwargs" not in load_hyperparams("sac", "gym_cnc/Square-v0")
+    assert shipped["env_kwargs"] == {"action_mode": "velocity", "terminate_on_collision": False}
+    assert load_hyperparams("sac", "gym_cnc/Square-v0")["env_kwargs"] == {"action_mode": "velocity"}
+    assert "env_kwargs" not in load_hyperparams("td3", "gym_cnc/Square-v0")
 
 
 def test_evaluate_a_run_directory(tmp_path: Path) -> None:
