@@ -4,7 +4,8 @@ A thin script over :func:`baselines.rl.training.main`; ``python train.py --help`
 options, and ``baselines/rl/training.py`` documents what a run writes.
 """
 
+from baselines.cli import run
 from baselines.rl.training import main, parse_args
 
 if __name__ == "__main__":
-    main(parse_args())
+    run(lambda: main(parse_args()), "train.py")

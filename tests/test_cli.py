@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -17,6 +18,7 @@ from baselines.cli import run
         (["baselines.compare", "--policies", "nope"], "unknown policy 'nope'"),
         (["baselines.evaluate", "--policy", "nope"], "unknown policy 'nope'"),
         (["baselines.mpc.tune", "--scenarios", "lemniscate", "--no-doc"], "'test' split"),
+        (["baselines.rl.sweep", "--algos", "nope", "--envs", "x", "--seeds", "0"], "'nope'"),
     ],
 )
 def test_an_expected_error_is_one_line_and_status_2(argv: list[str], needle: str) -> None:
@@ -48,3 +50,15 @@ def test_run_keeps_the_traceback_of_a_bug_and_on_request(
     monkeypatch.setenv("GYM_CNC_TRACEBACK", "1")
     with pytest.raises(ValueError, match="bad input"):
         run(bad_input, "prog")
+
+
+def test_train_py_ends_an_expected_error_with_one_line(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "GYM_CNC_TRACEBACK"}
+    script = Path(__file__).resolve().parent.parent / "train.py"
+    argv = ["--algo", "ppo", "--env", "gym_cnc/Nope-v0", "--run-dir", str(tmp_path / "r")]
+    done = subprocess.run(
+        [sys.executable, str(script), *argv], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [done.stderr.strip()]
+    assert done.stderr.startswith("train.py: error: unknown environment id 'gym_cnc/Nope-v0'")

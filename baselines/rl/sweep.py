@@ -567,4 +567,9 @@ def cli(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(cli())
+    from baselines.cli import run
+
+    def _entry() -> None:
+        raise SystemExit(cli())
+
+    run(_entry, "python -m baselines.rl.sweep")
