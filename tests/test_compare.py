@@ -145,8 +145,13 @@ def test_list_scenarios_names_split_and_difference(capsys: pytest.CaptureFixture
 
 
 def test_quick_mode_writes_every_file(quick_run: Path) -> None:
-    for name in (*DETERMINISTIC_FILES, "timing.md"):
-        assert (quick_run / name).stat().st_size > 0, name
+    table = (quick_run / "table.md").read_text(encoding="utf-8")
+    assert table.startswith("# Controller comparison\n")
+    assert all(f"| {p} |" in table for p in QUICK_POLICIES)
+    summary = json.loads((quick_run / "summary.json").read_text(encoding="utf-8"))
+    assert summary["policies"] == list(QUICK_POLICIES)
+    assert [s["name"] for s in summary["scenarios"]] == list(QUICK_SCENARIOS)
+    assert "python -m baselines.compare --quick" in (quick_run / "timing.md").read_text()
     figures = sorted(p.name for p in (quick_run / "figures").glob("*.png"))
     exact = [s for s in QUICK_SCENARIOS if SCENARIOS[s].exact]
     assert figures == sorted(["aggregate.png", *(f"{s}.png" for s in exact)])

@@ -11,6 +11,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -112,7 +113,9 @@ def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
         str(run_dir),
         "--no-progress",
     ]
+    started = time.perf_counter()
     done = subprocess.run(cmd, check=True, cwd=tmp_path, capture_output=True, text=True)
+    elapsed = time.perf_counter() - started
     for name in ("model.zip", "obs_norm.npz", "metadata.json", "evaluations.csv"):
         assert (run_dir / name).is_file(), name
     assert (run_dir / "learning_curve.png").stat().st_size > 1000
@@ -121,7 +124,8 @@ def test_train_script_end_to_end_and_resume(tmp_path: Path) -> None:
     assert meta["timesteps"] == 256 and meta["seed"] == 0
     assert {"torch", "stable_baselines3", "gymnasium", "gym_cnc"} <= set(meta["versions"])
     assert set(meta["final_metrics"]) >= {"mse_x", "mse_y", "mse_theta", "collided"}
-    assert meta["wall_time_s"] >= 0.0
+    # The training's own clock: inside the process's lifetime, and not zero.
+    assert 0.0 < meta["wall_time_s"] < elapsed
     assert json.loads((run_dir / "run.json").read_text())["status"] == "finished"
     lines = (run_dir / "evaluations.csv").read_text().splitlines()
     assert lines[0].startswith("timesteps,") and [int(r.split(",")[0]) for r in lines[1:]] == [
