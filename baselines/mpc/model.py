@@ -101,6 +101,25 @@ def period_step(
     return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)  # type: ignore[arg-type]
 
 
+def option_number(owner: str, name: str, value: Any, *, strict: bool = False) -> float:
+    """``value`` as a float if it is a finite number >= 0 (> 0 with ``strict``), else an error
+    naming ``owner.name`` (bools and strings are not numbers)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{owner}.{name} must be a number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or number < 0.0 or (strict and number == 0.0):
+        bound = ">" if strict else ">="
+        raise ValueError(f"{owner}.{name} must be a finite number {bound} 0, got {value!r}")
+    return number
+
+
+def option_count(owner: str, name: str, value: Any) -> int:
+    """``value`` as an int if it is an integer >= 1, else a ``ValueError`` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{owner}.{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
 def polygons_key(polygons: Any) -> tuple[bytes, ...]:
     """A hashable key of obstacle polygons (their float64 vertices' bytes)."""
     return tuple(np.asarray(p, dtype=np.float64).tobytes() for p in polygons)

@@ -36,7 +36,6 @@ first of an episode raises a ``RuntimeWarning`` (the comparison prints every dis
 from __future__ import annotations
 
 import dataclasses
-import math
 import warnings
 from typing import Any
 
@@ -53,16 +52,6 @@ from gym_cnc.scenario import Task
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 # Solvers by (options, nominal robot, Ts, obstacles): the same for every episode of a scenario.
 _SOLVERS = model.SolverCache()
-
-
-def _check_number(name: str, value: Any, low: float, *, strict: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"NMPCOptions.{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value < low or (strict and value == low):
-        bound = ">" if strict else ">="
-        raise ValueError(f"NMPCOptions.{name} must be a finite number {bound} {low}, got {value!r}")
-    return value
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,10 +91,9 @@ class NMPCOptions:
 
     def __post_init__(self) -> None:
         for name in ("horizon", "max_iter"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"NMPCOptions.{name} must be an integer >= 1, got {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(
+                self, name, model.option_count("NMPCOptions", name, getattr(self, name))
+            )
         for name in (
             "position_weight",
             "heading_weight",
@@ -116,10 +104,10 @@ class NMPCOptions:
             "detour_range",
             "detour_turn",
         ):
-            object.__setattr__(self, name, _check_number(name, getattr(self, name), 0.0))
-        object.__setattr__(
-            self, "sharpness", _check_number("sharpness", self.sharpness, 0.0, strict=True)
-        )
+            value = model.option_number("NMPCOptions", name, getattr(self, name))
+            object.__setattr__(self, name, value)
+        sharpness = model.option_number("NMPCOptions", "sharpness", self.sharpness, strict=True)
+        object.__setattr__(self, "sharpness", sharpness)
 
 
 def ipopt_options(max_iter: int) -> dict[str, Any]:

@@ -72,28 +72,11 @@ class OracleOptions:
     max_iter: int = 1000
 
     def __post_init__(self) -> None:
-        for name, low, strict in (
-            ("margin", 0.0, False),
-            ("sharpness", 0.0, True),
-            ("regularisation", 0.0, False),
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise TypeError(f"OracleOptions.{name} must be a number, got {value!r}")
-            if not np.isfinite(value) or value < low or (strict and value == low):
-                raise ValueError(
-                    f"OracleOptions.{name} must be a finite number {'>' if strict else '>='} "
-                    f"{low}, got {value!r}"
-                )
-            object.__setattr__(self, name, float(value))
-        if (
-            isinstance(self.max_iter, bool)
-            or not isinstance(self.max_iter, int)
-            or self.max_iter < 1
-        ):
-            raise ValueError(
-                f"OracleOptions.max_iter must be an integer >= 1, got {self.max_iter!r}"
-            )
+        for name, strict in (("margin", False), ("sharpness", True), ("regularisation", False)):
+            value = model.option_number("OracleOptions", name, getattr(self, name), strict=strict)
+            object.__setattr__(self, name, value)
+        max_iter = model.option_count("OracleOptions", "max_iter", self.max_iter)
+        object.__setattr__(self, "max_iter", max_iter)
 
 
 def _initial_guess(scenario: Scenario, steps: int) -> tuple[np.ndarray, np.ndarray]:
