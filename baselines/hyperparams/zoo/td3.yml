@@ -10,14 +10,17 @@
 # normalize is baselines.rl.training's VecNormalize: observations only, clipped at 10.
 
 gym_cnc/Lemniscate-v0:
-  # left out: eval_freq: 5000
-  # left out: checkpoint_freq: 20000
-  n_timesteps: 60000
+  # left out: keep: "best"
+  # left out: eval_freq: 2000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 4000
+  n_timesteps: 12000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   noise_type: normal
-  noise_std: 0.05
+  noise_std: 0.1
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
@@ -29,22 +32,20 @@ gym_cnc/Lemniscate-v0:
   policy_kwargs: dict(net_arch=[64, 64])
 
 gym_cnc/LemniscateObstacle-v0:
-  # left out: init_from: "gym_cnc/Lemniscate-v0"
   # left out: keep: "best"
-  # left out: prefill: 2000
-  # left out: eval_freq: 1000
+  # left out: eval_freq: 2000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 20000
-  n_timesteps: 10000
+  # left out: checkpoint_freq: 4000
+  n_timesteps: 15000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   noise_type: normal
-  noise_std: 0.05
-  learning_rate: 0.0001
+  noise_std: 0.1
+  learning_rate: 0.001
   buffer_size: 200000
-  learning_starts: 0
+  learning_starts: 2000
   batch_size: 256
   gamma: 0.98
   tau: 0.005
@@ -53,14 +54,17 @@ gym_cnc/LemniscateObstacle-v0:
   policy_kwargs: dict(net_arch=[64, 64])
 
 gym_cnc/Square-v0:
-  # left out: eval_freq: 5000
-  # left out: checkpoint_freq: 20000
-  n_timesteps: 60000
+  # left out: keep: "best"
+  # left out: eval_freq: 2000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 4000
+  n_timesteps: 12000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   noise_type: normal
-  noise_std: 0.05
+  noise_std: 0.1
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
@@ -72,23 +76,20 @@ gym_cnc/Square-v0:
   policy_kwargs: dict(net_arch=[64, 64])
 
 gym_cnc/SquareObstacle-v0:
-  # left out: init_from: "gym_cnc/Square-v0"
   # left out: keep: "best"
-  # left out: zero_unseen: true
-  # left out: prefill: 2000
-  # left out: eval_freq: 1000
+  # left out: eval_freq: 2000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 20000
-  n_timesteps: 10000
+  # left out: checkpoint_freq: 4000
+  n_timesteps: 15000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   noise_type: normal
-  noise_std: 0.05
-  learning_rate: 0.0001
+  noise_std: 0.1
+  learning_rate: 0.001
   buffer_size: 200000
-  learning_starts: 0
+  learning_starts: 2000
   batch_size: 256
   gamma: 0.98
   tau: 0.005
@@ -97,14 +98,17 @@ gym_cnc/SquareObstacle-v0:
   policy_kwargs: dict(net_arch=[64, 64])
 
 gym_cnc/Tracking-v0:
-  # left out: eval_freq: 5000
-  # left out: checkpoint_freq: 20000
-  n_timesteps: 60000
+  # left out: keep: "best"
+  # left out: eval_freq: 2000
+  # left out: eval_episodes: 2
+  # left out: checkpoint_freq: 4000
+  n_timesteps: 12000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  env_kwargs: {action_mode: velocity}
   noise_type: normal
-  noise_std: 0.05
+  noise_std: 0.1
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
@@ -124,7 +128,7 @@ gym_cnc/RandomTracking-v0:
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {terminate_on_collision: false}
+  env_kwargs: {action_mode: torque, terminate_on_collision: false}
   noise_type: normal
   noise_std: 0.05
   learning_rate: 0.001
