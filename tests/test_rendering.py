@@ -321,3 +321,55 @@ def test_demo_rejects_bad_arguments(
         demo.parse_args([f"--{flag}", str(value)])
     assert exit_info.value.code == 2
     assert match in capsys.readouterr().err
+
+
+def _pixel(renderer: rendering.Renderer, frame: np.ndarray, x: float, y: float) -> np.ndarray:
+    """The RGB value of ``frame`` at world point (x, y) [m], through the renderer's axes."""
+    px, py = renderer._ax.transData.transform((x, y))
+    return frame[round(float(frame.shape[0] - py)), round(float(px))].astype(int)
+
+
+def _rgb(hex_colour: str) -> np.ndarray:
+    return np.array([int(hex_colour[i : i + 2], 16) for i in (1, 3, 5)])
+
+
+def test_robot_and_obstacle_are_drawn_where_they_are_in_their_colours() -> None:
+    """Known pixels: the robot's disc at its pose, the obstacle's face at its centre, and the
+    disc's colour switching to the collision colour while the robot overlaps the obstacle."""
+    env = gym.make(ENV_ID, terminate_on_collision=False).unwrapped
+    _, info = env.reset(seed=0)
+    renderer = rendering.Renderer("rgb_array")
+    radius = env.task.robot.footprint_radius
+
+    def disc_side(pose: np.ndarray) -> tuple[float, float]:
+        """A point inside the disc, off the heading arrow drawn through its centre."""
+        x, y, theta = pose
+        return x - 0.5 * radius * np.sin(theta), y + 0.5 * radius * np.cos(theta)
+
+    frame = renderer.draw(env)
+    assert frame is not None
+    np.testing.assert_allclose(
+        _pixel(renderer, frame, *disc_side(info["pose"])), _rgb(figures.ROBOT_FACE), atol=2
+    )
+    obstacle = env.task.obstacles[0]
+    centre = np.asarray(obstacle.center, dtype=float)
+    np.testing.assert_allclose(
+        _pixel(renderer, frame, *centre), _rgb(figures.OBSTACLE_FACE), atol=2
+    )
+    # Drive the demo's tracker until the robot touches the obstacle (t ≈ 4.5 s).
+    for _ in range(40):
+        action = demo._tracking_action(
+            info["pose"], info["velocity"], env.task.reference, env.step_index, env.task.robot
+        )
+        _, _, _, _, info = env.step(action)
+        if info["collision"]:
+            break
+    assert info["collision"]
+    frame = renderer.draw(env)
+    assert frame is not None
+    np.testing.assert_allclose(
+        _pixel(renderer, frame, *disc_side(info["pose"])),
+        _rgb(figures.ROBOT_COLLIDED_FACE),
+        atol=2,
+    )
+    renderer.close()
