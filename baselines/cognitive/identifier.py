@@ -1,4 +1,4 @@
-"""Posture identifier: the paper's modified Elman recurrent network (eqs. 4–6).
+"""Posture identifier: the paper's modified Elman recurrent network (eqs. 4–5).
 
 The identifier predicts the robot's next pose q_m(k+1) = (x_m, y_m, theta_m) one control period
 (Ts = 0.5 s) ahead from the wheel torques applied over the period and the robot's measured state.
@@ -40,33 +40,18 @@ training inputs (the two torques are nearly opposite, tau_L + tau_R being ~50× 
 tau_R - tau_L for this robot's inertia; whitening decorrelates them); out_mean and out_scale
 are the per-component mean and standard deviation of the training increments.
 
-**Loss, eq. 6.** J = (1/np) sum_i (e_x² + e_y² + e_theta²), the summed squared error of the
-three components averaged over the np patterns. Because the output map is a rotation plus a
-translation, the pose error equals the increment error; J is minimised on the *normalised*
-increments (each component divided by out_scale) and reported in both scales (physical J in
-m², m², rad² summed, as eq. 6 is written).
-
-**Learning.** :func:`bptt_gradient` is dynamic back-propagation (back-propagation through time
-through the context, gradients with respect to VH, VC, Vb, W, Wb; alpha stays fixed, as the
-paper says). :func:`adapt` is one on-line gradient step on the one-step error of eq. 6, the
-context held (depth-1 truncation, the classic Elman rule), by default with the normalised-LMS
-step size (the plain step's stable range depends on the operating point).
-
 **Jacobian.** :func:`jacobian_torque` gives d q_m(k+1) / d (tau_L, tau_R) analytically, for the
 controller's gain update (eq. 22); the context does not depend on the current torque.
 
-Weights live in a ``.npz`` file (:func:`save_identifier`, :func:`load_identifier`).
+The loss of eq. 6 and the learning rules are in :mod:`baselines.cognitive.identifier_learning`,
+the weights file in :mod:`baselines.cognitive.identifier_io`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
-import json
 import math
-import zipfile
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -75,7 +60,6 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 Activation = Literal["tanh", "sigmoid"]
 
-FORMAT_VERSION = 1
 INPUT_NAMES: tuple[str, ...] = ("tau_left", "tau_right", "x", "y", "theta", "v", "omega")
 NETWORK_INPUT_NAMES: tuple[str, ...] = ("tau_left", "tau_right", "v", "omega")
 INCREMENT_NAMES: tuple[str, ...] = ("forward", "left", "theta")
@@ -84,7 +68,6 @@ WEIGHT_NAMES: tuple[str, ...] = ("VH", "VC", "Vb", "W", "Wb")
 _NET_COLUMNS = (0, 1, 5, 6)  # columns of INPUT_NAMES fed to the trained layers
 N_INPUTS = len(NETWORK_INPUT_NAMES)
 N_OUTPUTS = len(OUTPUT_NAMES)
-DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "data" / "identifier.npz"
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -306,7 +289,10 @@ def normalise_targets(params: ElmanParams, inputs: ArrayLike, next_poses: ArrayL
     return (robot_frame_increment(pose, next_poses) - params.out_mean) / params.out_scale
 
 
-def _check(params: ElmanParams, context: ArrayLike, inputs: ArrayLike) -> tuple[FloatArray, ...]:
+def check_step(
+    params: ElmanParams, context: ArrayLike, inputs: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """(context, inputs) as float arrays, after checking their last axes (H and 7)."""
     c = np.asarray(context, dtype=np.float64)
     x = np.asarray(inputs, dtype=np.float64)
     if x.shape[-1:] != (len(INPUT_NAMES),):
@@ -331,7 +317,7 @@ def forward(
     Returns:
         (q_m(k+1), c(k+1)): (3,) or (N, 3) predicted pose [m, m, rad], and the next context.
     """
-    c, x = _check(params, context, inputs)
+    c, x = check_step(params, context, inputs)
     h, _ = activate(params, normalise_inputs(params, x) @ params.VH.T + c @ params.VC.T + params.Vb)
     increment = params.out_mean + params.out_scale * (h @ params.W.T + params.Wb)
     return compose_pose(x[..., 2:5], increment), params.alpha * c + h
@@ -352,7 +338,7 @@ def forward_sequence(
     """
     x = np.asarray(inputs, dtype=np.float64)
     c = np.zeros((*x.shape[:-2], params.hidden_size)) if context is None else context
-    c, x = _check(params, c, x)
+    c, x = check_step(params, c, x)
     outputs = np.empty((*x.shape[:-1], N_OUTPUTS))
     for k in range(x.shape[-2]):
         outputs[..., k, :], c = forward(params, c, x[..., k, :])
@@ -373,7 +359,7 @@ def jacobian_torque(params: ElmanParams, context: ArrayLike, inputs: ArrayLike) 
     Returns:
         (3, 2) or (N, 3, 2) [m/(N·m), m/(N·m), rad/(N·m)]; columns tau_L, tau_R.
     """
-    c, x = _check(params, context, inputs)
+    c, x = check_step(params, context, inputs)
     z = normalise_inputs(params, x) @ params.VH.T + c @ params.VC.T + params.Vb
     _, slope = activate(params, z)
     hidden_to_tau = params.VH @ params.in_transform[:, :2]  # (H, 2)
@@ -387,244 +373,3 @@ def jacobian_torque(params: ElmanParams, context: ArrayLike, inputs: ArrayLike) 
         ],
         axis=-2,
     )
-
-
-def bptt_gradient(
-    params: ElmanParams, g: FloatArray, y: FloatArray, context: FloatArray
-) -> tuple[float, tuple[FloatArray, ...], FloatArray]:
-    """Loss of eq. 6 on normalised outputs and its gradient by dynamic back-propagation.
-
-    Args:
-        params: the network.
-        g: (S, T, 4) normalised network inputs (:func:`normalise_inputs`).
-        y: (S, T, 3) normalised targets (:func:`normalise_targets`).
-        context: (S, H) c(0).
-
-    Returns:
-        (J, gradients of J with respect to (VH, VC, Vb, W, Wb), (S, H) final context), where
-        J = (1 / (S T)) sum over patterns of the summed squared normalised error (eq. 6).
-    """
-    n_seq, n_steps, _ = g.shape
-    hidden = params.hidden_size
-    pre = g @ params.VH.T + params.Vb  # input part of eq. 4, all steps at once
-    hs = np.empty((n_seq, n_steps, hidden))
-    slopes = np.empty_like(hs)
-    cs = np.empty_like(hs)
-    c = context
-    vc_t = params.VC.T
-    for k in range(n_steps):
-        cs[:, k] = c
-        h, slopes[:, k] = activate(params, pre[:, k] + c @ vc_t)
-        hs[:, k] = h
-        c = params.alpha * c + h
-    err = hs @ params.W.T + params.Wb - y
-    n_patterns = n_seq * n_steps
-    loss = float(np.sum(err * err)) / n_patterns
-    d_out = (2.0 / n_patterns) * err
-    d_h_out = d_out @ params.W
-    d_z = np.empty_like(hs)
-    d_c = np.zeros((n_seq, hidden))  # dJ/dc(k+1), from the future
-    for k in range(n_steps - 1, -1, -1):
-        dz = (d_h_out[:, k] + d_c) * slopes[:, k]
-        d_z[:, k] = dz
-        d_c = dz @ params.VC + params.alpha * d_c
-    flat_dz = d_z.reshape(n_patterns, hidden)
-    grads = (
-        flat_dz.T @ g.reshape(n_patterns, -1),
-        flat_dz.T @ cs.reshape(n_patterns, hidden),
-        flat_dz.sum(axis=0),
-        d_out.reshape(n_patterns, -1).T @ hs.reshape(n_patterns, hidden),
-        d_out.reshape(n_patterns, -1).sum(axis=0),
-    )
-    return loss, grads, c
-
-
-def sequence_loss(
-    params: ElmanParams, inputs: ArrayLike, next_poses: ArrayLike, context: ArrayLike | None = None
-) -> dict[str, float]:
-    """Eq. 6 of the series-parallel predictions on sequences, in both scales.
-
-    Args:
-        params: the network.
-        inputs: (T, 7) or (S, T, 7).
-        next_poses: (T, 3) or (S, T, 3) measured poses q(k+1).
-        context: c(0); zeros if None.
-
-    Returns:
-        ``J_physical`` [m² + m² + rad² per pattern], ``J_normalised`` (each increment component
-        divided by out_scale), and ``rmse_x``, ``rmse_y`` [m], ``rmse_theta`` [rad].
-    """
-    pred, _ = forward_sequence(params, inputs, context)
-    target = np.asarray(next_poses, dtype=np.float64)
-    err = target - pred
-    err[..., 2] = np.mod(err[..., 2] + np.pi, 2.0 * np.pi) - np.pi
-    flat = err.reshape(-1, N_OUTPUTS)
-    x = np.asarray(inputs, dtype=np.float64)
-    inc_err = robot_frame_increment(x[..., 2:5], target) - robot_frame_increment(x[..., 2:5], pred)
-    norm = (inc_err / params.out_scale).reshape(-1, N_OUTPUTS)
-    rmse = np.sqrt(np.mean(flat * flat, axis=0))
-    return {
-        "J_physical": float(np.mean(np.sum(flat * flat, axis=1))),
-        "J_normalised": float(np.mean(np.sum(norm * norm, axis=1))),
-        "rmse_x": float(rmse[0]),
-        "rmse_y": float(rmse[1]),
-        "rmse_theta": float(rmse[2]),
-    }
-
-
-def adapt(
-    params: ElmanParams,
-    context: ArrayLike,
-    inputs: ArrayLike,
-    measured_next_pose: ArrayLike,
-    lr: float,
-    *,
-    normalised: bool = True,
-) -> ElmanParams:
-    """One on-line gradient step on eq. 6 for the latest pattern (context held fixed).
-
-    J_k = sum_j e_j² with e the normalised one-step error; its gradient 2 Jᵀ e (J the (3, P)
-    sensitivity of the normalised outputs to the weights) comes from :func:`bptt_gradient`
-    with T = 1. A plain step ``w -= lr * grad`` is stable only for lr < 1 / λ_max(J Jᵀ), about
-    1e-4 for the shipped weights, and that bound moves with the operating point; the default
-    ``normalised=True`` takes the normalised-LMS step ``w -= lr * grad / (2 ||J||_F²)`` instead,
-    which removes at most the fraction ``lr`` of the error along any direction and is stable for
-    0 < lr < 2 at every operating point.
-
-    Args:
-        params: the network.
-        context: c(k) used for the prediction: (H,).
-        inputs: G(k): (7,).
-        measured_next_pose: q(k+1) measured after the step: (3,).
-        lr: step size (> 0); a fraction of the error when ``normalised``.
-        normalised: scale the step by 1 / (2 ||J||_F²).
-
-    Returns:
-        The updated parameters (the input is not modified).
-    """
-    if not (math.isfinite(lr) and lr > 0):
-        raise ValueError(f"lr must be a finite number > 0, got {lr!r}")
-    c, x = _check(params, context, inputs)
-    if x.shape != (len(INPUT_NAMES),) or c.shape != (params.hidden_size,):
-        raise ValueError(
-            f"adapt takes one pattern: inputs (7,) and context "
-            f"({params.hidden_size},), got {x.shape} and {c.shape}"
-        )
-    g = normalise_inputs(params, x)
-    y = normalise_targets(params, x, measured_next_pose)
-    _, grads, _ = bptt_gradient(params, g.reshape(1, 1, -1), y.reshape(1, 1, -1), c.reshape(1, -1))
-    step = lr
-    if normalised:
-        # ||J||_F²: d o / d (W, Wb) is (h, 1) per output; d o_a / d (VH, VC, Vb) row i is
-        # W[a, i] F'(z_i) (g, c, 1).
-        h, slope = activate(params, g @ params.VH.T + c @ params.VC.T + params.Vb)
-        sens = float(np.sum((params.W * slope) ** 2)) * float(1.0 + g @ g + c @ c)
-        step = lr / (2.0 * (N_OUTPUTS * float(1.0 + h @ h) + sens))
-    return params.with_weights(
-        tuple(w - step * d for w, d in zip(params.weights, grads, strict=True))
-    )
-
-
-def save_identifier(
-    path: str | Path, params: ElmanParams, metadata: Mapping[str, Any] | None = None
-) -> None:
-    """Write the network to a ``.npz`` file, byte-for-byte reproducibly.
-
-    The archive holds the arrays of :class:`ElmanParams`, ``alpha``, ``activation``,
-    ``hidden_size``, ``format_version`` and ``metadata`` (a JSON string: input/output names and
-    whatever the caller adds, e.g. the training configuration and results). Entries carry a
-    fixed timestamp so that equal parameters give identical files.
-    """
-    meta = {
-        "input_names": INPUT_NAMES,
-        "network_input_names": NETWORK_INPUT_NAMES,
-        "increment_names": INCREMENT_NAMES,
-        "output_names": OUTPUT_NAMES,
-        **(metadata or {}),
-    }
-    entries: dict[str, np.ndarray] = {
-        name: np.asarray(getattr(params, name)) for name in expected_shapes(params.hidden_size)
-    }
-    entries.update(
-        alpha=np.asarray(params.alpha),
-        activation=np.asarray(params.activation),
-        hidden_size=np.asarray(params.hidden_size),
-        format_version=np.asarray(FORMAT_VERSION),
-        metadata=np.asarray(json.dumps(meta, sort_keys=True)),
-    )
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as archive:
-        for name, arr in entries.items():
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.asarray(arr, order="C"), allow_pickle=False)
-            archive.writestr(
-                zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0)), buffer.getvalue()
-            )
-
-
-def _read_archive(path: Path) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as archive:
-            return {name: archive[name] for name in archive.files}
-    except FileNotFoundError:
-        raise
-    except Exception as error:
-        raise ValueError(f"{path}: not a readable identifier weights file ({error})") from error
-
-
-def load_identifier(path: str | Path | None = None) -> ElmanParams:
-    """Load a network written by :func:`save_identifier`.
-
-    Args:
-        path: the ``.npz`` file; the shipped ``baselines/cognitive/data/identifier.npz`` if None.
-
-    Raises:
-        ValueError: the file is corrupted, misses an entry, has another format version, or holds
-            an array whose shape does not match the network's hidden size (the message names the
-            file and the entry).
-    """
-    file = DEFAULT_WEIGHTS if path is None else Path(path)
-    data = _read_archive(file)
-    required = ("format_version", "hidden_size", "alpha", "activation", *expected_shapes(1).keys())
-    missing = [name for name in required if name not in data]
-    if missing:
-        raise ValueError(f"{file}: missing entries {missing} (a weights file holds {required})")
-    try:
-        version = int(data["format_version"])
-        hidden = int(data["hidden_size"])
-        alpha = float(data["alpha"])
-        activation = str(data["activation"])
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{file}: malformed scalar entry ({error})") from error
-    if version != FORMAT_VERSION:
-        raise ValueError(f"{file}: format version {version}, this code reads {FORMAT_VERSION}")
-    if hidden < 1:
-        raise ValueError(f"{file}: hidden_size must be >= 1, got {hidden}")
-    arrays = {}
-    for name, shape in expected_shapes(hidden).items():
-        if data[name].shape != shape:
-            raise ValueError(
-                f"{file}: entry {name!r} has shape {data[name].shape}, expected "
-                f"{shape} for hidden_size {hidden}"
-            )
-        arrays[name] = data[name].astype(np.float64)
-    try:
-        return ElmanParams(**arrays, alpha=alpha, activation=activation)  # type: ignore[arg-type]
-    except ValueError as error:
-        raise ValueError(f"{file}: {error}") from error
-
-
-def load_identifier_metadata(path: str | Path | None = None) -> dict[str, Any]:
-    """The JSON metadata of a weights file (training configuration, reported errors, names)."""
-    file = DEFAULT_WEIGHTS if path is None else Path(path)
-    data = _read_archive(file)
-    if "metadata" not in data:
-        raise ValueError(f"{file}: missing entry 'metadata'")
-    try:
-        meta = json.loads(str(data["metadata"]))
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{file}: metadata is not valid JSON ({error})") from error
-    if not isinstance(meta, dict):
-        raise ValueError(f"{file}: metadata must be a JSON object, got {type(meta).__name__}")
-    return meta

@@ -57,6 +57,8 @@ import numpy as np
 
 from baselines.cognitive import feedback
 from baselines.cognitive import identifier as ident
+from baselines.cognitive import identifier_io as weights
+from baselines.cognitive import identifier_learning as learning
 from baselines.cognitive.feedback import GainDesign, Law
 from baselines.cognitive.planner import PlannerParams, replan, stop_short
 from gym_cnc import dynamics
@@ -312,7 +314,9 @@ class CognitivePolicy(_TaskPolicy):
         self.eta = float(eta)
         self.identifier_lr = float(identifier_lr)
         self.planner = planner
-        self._base_params = ident.load_identifier(identifier_path) if self.use_identifier else None
+        self._base_params = (
+            weights.load_identifier(identifier_path) if self.use_identifier else None
+        )
         self._design = design
         self.design = design or default_design(0.5)
         self.replan_result: Any = None
@@ -371,7 +375,7 @@ class CognitivePolicy(_TaskPolicy):
         if st is None or st.inputs is None:
             return
         if self.identifier_lr > 0:
-            st.params = ident.adapt(
+            st.params = learning.adapt(
                 st.params, st.context, st.inputs, np.array(pose), self.identifier_lr
             )
         _, st.context = ident.forward(st.params, st.context, st.inputs)

@@ -56,6 +56,8 @@ import numpy as np
 from tqdm import tqdm
 
 from baselines.cognitive import identifier as idf
+from baselines.cognitive import identifier_io as weights
+from baselines.cognitive import identifier_learning as learning
 from baselines.cognitive.identifier import ElmanParams, FloatArray
 from gym_cnc import dynamics
 from gym_cnc.trajectories import lemniscate
@@ -302,7 +304,7 @@ def fit(
     loss = _loss(params, g, y, c0)
     for _ in bar:
         if optimizer == "gd":
-            loss, grads, _ = idf.bptt_gradient(params, g, y, c0)
+            loss, grads, _ = learning.bptt_gradient(params, g, y, c0)
             params = params.with_weights(
                 tuple(w - learning_rate * d for w, d in zip(params.weights, grads, strict=True))
             )
@@ -366,17 +368,19 @@ def main(args: Args) -> dict[str, Any]:
         test_rng, 4, args.patterns, excitation=excitation, control_dt=args.control_dt
     )
     results = {
-        "train": idf.sequence_loss(params, inputs, next_poses),
-        "held_out_prbs": idf.sequence_loss(params, *held_out),
-        "lemniscate": idf.sequence_loss(params, *lemniscate_dataset(control_dt=args.control_dt)),
-        "lemniscate_velocity_disturbance": idf.sequence_loss(
+        "train": learning.sequence_loss(params, inputs, next_poses),
+        "held_out_prbs": learning.sequence_loss(params, *held_out),
+        "lemniscate": learning.sequence_loss(
+            params, *lemniscate_dataset(control_dt=args.control_dt)
+        ),
+        "lemniscate_velocity_disturbance": learning.sequence_loss(
             params,
             *lemniscate_dataset(control_dt=args.control_dt, disturbance=dynamics.Disturbance()),
         ),
     }
     config = {**dataclasses.asdict(args), "excitation": dataclasses.asdict(excitation)}
     del config["out"], config["progress"]
-    idf.save_identifier(
+    weights.save_identifier(
         args.out, params, {"training": config, "results": results, "epochs_run": len(history)}
     )
     print(

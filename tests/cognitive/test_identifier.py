@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from baselines.cognitive import identifier as idf
+from baselines.cognitive import identifier_io as weights
+from baselines.cognitive import identifier_learning as learning
 from baselines.cognitive import train_identifier as tr
 from gym_cnc import dynamics
 
@@ -110,7 +112,7 @@ def test_bptt_gradient_matches_finite_differences_and_rtrl() -> None:
     g = idf.normalise_inputs(params, inputs)
     y = idf.normalise_targets(params, inputs, next_poses)
     c0 = 0.3 * rng.standard_normal((2, params.hidden_size))
-    loss, grads, _ = idf.bptt_gradient(params, g, y, c0)
+    loss, grads, _ = learning.bptt_gradient(params, g, y, c0)
     flat = np.concatenate([d.ravel() for d in grads])
     vector = tr._flatten(params)
     fd = np.empty_like(vector)
@@ -138,16 +140,16 @@ def test_learns_a_linear_system_with_memory() -> None:
     b0, b1 = 0.05 * rng.standard_normal((3, 4)), 0.03 * rng.standard_normal((3, 4))
     next_poses = idf.compose_pose(inputs[..., 2:5], u @ b0.T + previous @ b1.T)
     params = idf.init_params(8, rng, normalisation=idf.fit_normalisation(inputs, next_poses))
-    initial = idf.sequence_loss(params, inputs, next_poses)["J_normalised"]
+    initial = learning.sequence_loss(params, inputs, next_poses)["J_normalised"]
     trained, history = tr.fit(params, inputs, next_poses, epochs=80)
-    final = idf.sequence_loss(trained, inputs, next_poses)["J_normalised"]
+    final = learning.sequence_loss(trained, inputs, next_poses)["J_normalised"]
     assert final == pytest.approx(history[-1])
     assert final < 1e-3 < initial
     no_memory = trained.with_weights(
         (trained.VH, np.zeros_like(trained.VC), trained.Vb, trained.W, trained.Wb)
     )
     assert (
-        idf.sequence_loss(dataclasses.replace(no_memory, alpha=0.0), inputs, next_poses)[
+        learning.sequence_loss(dataclasses.replace(no_memory, alpha=0.0), inputs, next_poses)[
             "J_normalised"
         ]
         > 10 * final
@@ -155,8 +157,8 @@ def test_learns_a_linear_system_with_memory() -> None:
 
 
 def test_shipped_weights_predict_a_fresh_prbs_record() -> None:
-    params = idf.load_identifier()
-    meta = idf.load_identifier_metadata()
+    params = weights.load_identifier()
+    meta = weights.load_identifier_metadata()
     defaults = dataclasses.asdict(tr.Args())
     assert {
         k: meta["training"][k]
@@ -166,15 +168,15 @@ def test_shipped_weights_predict_a_fresh_prbs_record() -> None:
         for k in ("seed", "epochs", "hidden_size", "sequences", "patterns", "optimizer")
     }
     inputs, next_poses = tr.prbs_dataset(np.random.default_rng(2024), 3, 125)
-    result = idf.sequence_loss(params, inputs, next_poses)
+    result = learning.sequence_loss(params, inputs, next_poses)
     assert result["J_physical"] < PAPER_MSE
     assert max(result["rmse_x"], result["rmse_y"], result["rmse_theta"]) < 1e-3
-    lem = idf.sequence_loss(params, *tr.lemniscate_dataset())
+    lem = learning.sequence_loss(params, *tr.lemniscate_dataset())
     assert lem["J_physical"] < PAPER_MSE
 
 
 def test_adapt_reduces_the_one_step_error() -> None:
-    params = idf.load_identifier()
+    params = weights.load_identifier()
     robot = dynamics.RobotParams().scaled(1.3)  # model mismatch: a heavier robot
     inputs, next_poses = tr.prbs_dataset(np.random.default_rng(5), 1, 10, robot=robot)
     context = idf.initial_context(params)
@@ -187,25 +189,27 @@ def test_adapt_reduces_the_one_step_error() -> None:
         return float(np.sum((pred - target) ** 2))
 
     before = [w.copy() for w in params.weights]
-    adapted = idf.adapt(params, context, x, target, lr=0.5)
+    adapted = learning.adapt(params, context, x, target, lr=0.5)
     assert error(adapted) < 0.95 * error(params)
     for w, w0 in zip(params.weights, before, strict=True):
         np.testing.assert_array_equal(w, w0)  # pure: the input is not modified
     repeated = params
     for _ in range(30):
-        repeated = idf.adapt(repeated, context, x, target, lr=1.0)
+        repeated = learning.adapt(repeated, context, x, target, lr=1.0)
     assert error(repeated) < 0.01 * error(params)
     # The normalised step is the plain gradient step scaled by 1 / (2 ||J||_F²).
     g = idf.normalise_inputs(params, x).reshape(1, 1, 4)
     y = idf.normalise_targets(params, x, target).reshape(1, 1, 3)
     _, jac = tr.residual_jacobian(params, g, y, context.reshape(1, -1))
-    plain = idf.adapt(params, context, x, target, lr=0.5 / (2 * np.sum(jac**2)), normalised=False)
+    plain = learning.adapt(
+        params, context, x, target, lr=0.5 / (2 * np.sum(jac**2)), normalised=False
+    )
     for a, b in zip(plain.weights, adapted.weights, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
     with pytest.raises(ValueError, match="lr"):
-        idf.adapt(params, context, x, target, lr=-1.0)
+        learning.adapt(params, context, x, target, lr=-1.0)
     with pytest.raises(ValueError, match="one pattern"):
-        idf.adapt(
+        learning.adapt(
             params, np.zeros((2, params.hidden_size)), inputs[0, :2], next_poses[0, :2], lr=0.1
         )
 
@@ -213,12 +217,12 @@ def test_adapt_reduces_the_one_step_error() -> None:
 def test_save_load_round_trip(tmp_path: Path) -> None:
     params = random_params(np.random.default_rng(6), hidden=7, alpha=0.3)
     path = tmp_path / "w.npz"
-    idf.save_identifier(path, params, {"note": "x"})
-    loaded = idf.load_identifier(path)
+    weights.save_identifier(path, params, {"note": "x"})
+    loaded = weights.load_identifier(path)
     for name in idf.expected_shapes(7):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(params, name))
     assert (loaded.alpha, loaded.activation) == (0.3, "tanh")
-    assert idf.load_identifier_metadata(path)["note"] == "x"
+    assert weights.load_identifier_metadata(path)["note"] == "x"
 
 
 def _rewrite(source: Path, target: Path, **replace: np.ndarray | None) -> None:
@@ -236,36 +240,36 @@ def test_load_rejects_wrong_shapes(tiny_weights: Path, tmp_path: Path) -> None:
     bad = tmp_path / "bad_shape.npz"
     _rewrite(tiny_weights, bad, VC=np.zeros((5, 5)))
     with pytest.raises(ValueError, match=r"bad_shape\.npz.*'VC'.*\(5, 5\).*\(4, 4\)"):
-        idf.load_identifier(bad)
+        weights.load_identifier(bad)
     _rewrite(tiny_weights, bad, hidden_size=np.asarray(6))
     with pytest.raises(ValueError, match=r"bad_shape\.npz.*hidden_size 6"):
-        idf.load_identifier(bad)
+        weights.load_identifier(bad)
 
 
 def test_load_rejects_missing_entries_and_versions(tiny_weights: Path, tmp_path: Path) -> None:
     bad = tmp_path / "missing.npz"
     _rewrite(tiny_weights, bad, W=None)
     with pytest.raises(ValueError, match=r"missing\.npz.*missing entries \['W'\]"):
-        idf.load_identifier(bad)
+        weights.load_identifier(bad)
     _rewrite(tiny_weights, bad, format_version=np.asarray(99))
     with pytest.raises(ValueError, match="format version 99"):
-        idf.load_identifier(bad)
+        weights.load_identifier(bad)
     _rewrite(tiny_weights, bad, alpha=np.asarray(1.5))
     with pytest.raises(ValueError, match="alpha"):
-        idf.load_identifier(bad)
+        weights.load_identifier(bad)
 
 
 def test_load_rejects_corrupted_files(tiny_weights: Path, tmp_path: Path) -> None:
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip file at all")
     with pytest.raises(ValueError, match=r"garbage\.npz.*not a readable"):
-        idf.load_identifier(garbage)
+        weights.load_identifier(garbage)
     truncated = tmp_path / "truncated.npz"
     truncated.write_bytes(tiny_weights.read_bytes()[:600])
     with pytest.raises(ValueError, match=r"truncated\.npz"):
-        idf.load_identifier(truncated)
+        weights.load_identifier(truncated)
     with pytest.raises(FileNotFoundError):
-        idf.load_identifier(tmp_path / "absent.npz")
+        weights.load_identifier(tmp_path / "absent.npz")
 
 
 def test_params_validation() -> None:
@@ -307,8 +311,8 @@ def test_default_command_reproduces_the_shipped_weights(tmp_path: Path) -> None:
     """The shipped file is the default run (bit-equal on the machine that made it)."""
     out = tmp_path / "default.npz"
     tr.main(tr.Args(out=str(out), progress=False))
-    shipped = idf.load_identifier_metadata()["results"]
-    rerun = idf.load_identifier_metadata(out)["results"]
+    shipped = weights.load_identifier_metadata()["results"]
+    rerun = weights.load_identifier_metadata(out)["results"]
     for name in shipped:
         assert rerun[name]["J_physical"] == pytest.approx(shipped[name]["J_physical"], rel=1e-3)
     assert rerun["held_out_prbs"]["J_physical"] < PAPER_MSE
@@ -331,5 +335,5 @@ def test_cli_parses_arguments() -> None:
 
 def test_a_default_retrain_does_not_overwrite_the_shipped_weights() -> None:
     default = Path(tr.Args().out).resolve()
-    assert default != Path(idf.DEFAULT_WEIGHTS).resolve()
+    assert default != Path(weights.DEFAULT_WEIGHTS).resolve()
     assert Path(tr.parse_args(["--out", "x.npz"]).out) == Path("x.npz")
