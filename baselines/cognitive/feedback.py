@@ -54,7 +54,7 @@ import numpy as np
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
 
 Law = Literal["corrected", "literal"]
-GradientLaw = Literal["corrected", "literal", "step-ahead"]
+GradientLaw = Literal["step-ahead", "literal"]
 Placement = Literal["exact", "derived", "printed"]
 PLACEMENTS: tuple[Placement, ...] = ("exact", "derived", "printed")
 
@@ -63,10 +63,12 @@ PLACEMENTS: tuple[Placement, ...] = ("exact", "derived", "printed")
 class GainDesign:
     """Pole placement of eqs. 19–21 and the limits put on its gains.
 
-    The defaults are the shipped design, the one ``CognitivePolicy`` uses
-    (``policy.default_design`` only sets Ts): ``placement``, ``natural_frequency``,
-    ``lateral_damping`` and the k_y cap ``gain_max[1]`` are chosen on the dev split by
-    ``python -m baselines.cognitive.tune`` (docs/controller.md §2).
+    The defaults are the one shipped design: ``CognitivePolicy`` uses ``GainDesign(dt=Ts)`` with
+    its episode's control period, and the tuner's candidates start from it. ``placement``,
+    ``natural_frequency``, ``lateral_damping`` and the k_y cap ``gain_max[1]`` are chosen on the
+    dev split by ``python -m baselines.cognitive.tune``, which records the scenarios, the seeds
+    and every candidate's score in ``baselines/cognitive/data/tuning.json``
+    (docs/controller.md §2).
 
     Attributes:
         damping: xi in (0, 1), eq. 19.
@@ -388,15 +390,20 @@ def gain_gradient(
     torque_jacobian: np.ndarray,
     robot: RobotParams,
     dt: float,
-    law: GradientLaw = "corrected",
+    law: GradientLaw = "step-ahead",
 ) -> np.ndarray:
     """Eq. 22's ∂J/∂(k_x, k_y, k_theta), J = ½ |q_r(k+1) - q_m(k+1)|², for one of the laws.
 
-    The chain: k → (v_c, omega_c) (eq. 12) and/or (v_c', omega_c') (eq. 13) → the law's
+    The chain: k → (v_c, omega_c) (eq. 12) or (v_c', omega_c') (eq. 13) → the law's
     acceleration → torques by the (linear) inverse dynamics → q_m(k+1) by the identifier. The
     torque clip is ignored (the gradient of the unclipped command). With ``"step-ahead"`` the
     error is the predicted one of :func:`step_ahead_acceleration`, held fixed (its own small
     dependence on the gains through the prediction is left out).
+
+    The two laws are the two that ``CognitivePolicy`` runs: ``"step-ahead"`` for its default
+    ``law="corrected"`` and ``"literal"`` for eq. 13 as printed. (The continuous-time
+    ``"corrected"`` law of :func:`acceleration_command`, the back-stepping baseline's, has fixed
+    gains and no gradient.)
 
     Args:
         error: (e_x, e_y, e_theta) used for the command.
@@ -406,19 +413,18 @@ def gain_gradient(
         torque_jacobian: (3, 2) ∂q_m(k+1)/∂(tau_L, tau_R) from the identifier.
         robot: nominal robot.
         dt: Ts [s].
-        law: ``"corrected"`` (v_c' + (v_c - v) / Ts), ``"literal"`` (v_c') or ``"step-ahead"``
-            ((v_c - v) / Ts).
+        law: ``"step-ahead"`` (default; a = (v_c - v) / Ts) or ``"literal"`` (a = v_c').
 
     Returns:
         (3,) gradient; Δk = -eta × this (eq. 22).
     """
-    if law not in ("corrected", "literal", "step-ahead"):
-        raise ValueError(f"law must be 'corrected', 'literal' or 'step-ahead', got {law!r}")
+    if law not in ("step-ahead", "literal"):
+        raise ValueError(f"law must be 'step-ahead' or 'literal', got {law!r}")
     e_x, e_y, e_th = error
     ex_dot, ey_dot, eth_dot = error_dot
-    # ∂v_c/∂k (eq. 12) enters through (v_c - v) / Ts, ∂v_c'/∂k (eq. 13) through v_c'.
-    c = 0.0 if law == "literal" else 1.0 / dt
-    r = 0.0 if law == "step-ahead" else 1.0
+    # a = c v_c + r v_c' + (terms free of k): ∂v_c/∂k (eq. 12) enters through (v_c - v) / Ts,
+    # ∂v_c'/∂k (eq. 13) through v_c'; one of the two weights is zero.
+    c, r = (1.0 / dt, 0.0) if law == "step-ahead" else (0.0, 1.0)
     d_accel = np.array(
         [  # ∂(a_v, a_omega)/∂(k_x, k_y, k_theta)
             [c * e_x + r * ex_dot, 0.0, 0.0],

@@ -69,20 +69,6 @@ from gym_cnc.trajectories import Reference
 Pose = tuple[float, float, float]
 
 
-def default_design(dt: float) -> GainDesign:
-    """The shipped pole placement, ``GainDesign()``, for a control period of ``dt``.
-
-    There is one default design: :class:`~baselines.cognitive.feedback.GainDesign`'s defaults,
-    chosen on the dev split of the comparison (``baselines.comparison.scenarios.DEV_SCENARIOS``)
-    by ``python -m baselines.cognitive.tune``, which records the scenarios, the seeds and every
-    candidate's score in ``baselines/cognitive/data/tuning.json``.
-
-    Args:
-        dt: Ts [s].
-    """
-    return dataclasses.replace(GainDesign(), dt=dt)
-
-
 def measured_pose(observation: np.ndarray, reference: Reference, k: int) -> Pose:
     """The pose (x, y, theta) rebuilt from the observation (inverse of eq. 10).
 
@@ -214,27 +200,20 @@ class BacksteppingPolicy(_TaskPolicy):
     Args:
         env: the environment (its ``unwrapped.task`` is read at each episode start).
         gains: (k_x, k_y, k_theta) > 0.
-        lookahead: the error is taken to reference sample k + lookahead (0 or 1).
     """
 
     def __init__(
-        self,
-        env: gym.Env[Any, Any],
-        gains: tuple[float, float, float] = (1.0, 8.0, 3.0),
-        lookahead: int = 0,
+        self, env: gym.Env[Any, Any], gains: tuple[float, float, float] = (1.0, 8.0, 3.0)
     ) -> None:
         super().__init__(env)
         if len(gains) != 3 or not all(g > 0 for g in gains):
             raise ValueError(f"gains must be three numbers > 0, got {gains!r}")
         self.gains: tuple[float, float, float] = (float(gains[0]), float(gains[1]), float(gains[2]))
-        self.lookahead = int(lookahead)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         task = self._task
         pose = measured_pose(obs, task.reference, self.k)
-        ref_pose, v_r, w_r, a_r, alpha_r = _reference_sample(
-            self._reference, self.k + self.lookahead
-        )
+        ref_pose, v_r, w_r, a_r, alpha_r = _reference_sample(self._reference, self.k)
         error = feedback.robot_frame_error(pose, ref_pose)
         a_v, a_w, _, _ = feedback.acceleration_command(
             error,
@@ -269,7 +248,8 @@ class CognitivePolicy(_TaskPolicy):
         replan: re-plan the reference around obstacles by PSO (eqs. 30–38); otherwise follow
             the environment's reference.
         seed: seeds the PSO generator (one fresh ``numpy.random.Generator`` per episode).
-        design: pole-placement settings (eqs. 19–21); default :func:`default_design`.
+        design: pole-placement settings (eqs. 19–21); default the shipped design,
+            ``GainDesign(dt=Ts)`` of the episode's control period (``feedback.GainDesign``).
         iterations: passes of the torque ↔ prediction loop per step (>= 1).
         eta: gradient step of eq. 22.
         identifier_lr: on-line adaptation step of the identifier (normalised LMS fraction);
@@ -318,7 +298,7 @@ class CognitivePolicy(_TaskPolicy):
             weights.load_identifier(identifier_path) if self.use_identifier else None
         )
         self._design = design
-        self.design = design or default_design(0.5)
+        self.design = design or GainDesign()
         self.replan_result: Any = None
         self.fallback_sample: int | None = None
         self.delta_k = np.zeros(3)
@@ -332,7 +312,7 @@ class CognitivePolicy(_TaskPolicy):
         super().reset()
         task = self._task
         if self._design is None:
-            self.design = default_design(task.control_dt)
+            self.design = GainDesign(dt=task.control_dt)
         self.replan_result = None
         self.fallback_sample = None
         polygons = [np.asarray(p) for p in task.obstacles.polygons]

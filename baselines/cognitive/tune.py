@@ -61,7 +61,7 @@ from tqdm import tqdm
 from baselines import files
 from baselines.cognitive.feedback import PLACEMENTS, GainDesign, Placement
 from baselines.cognitive.planner import PlannerParams
-from baselines.cognitive.policy import CognitivePolicy, default_design
+from baselines.cognitive.policy import CognitivePolicy
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, select_scenarios
 from gym_cnc.evaluation import metrics, rollout
 
@@ -131,8 +131,8 @@ class Candidate:
         )
 
     def design(self, dt: float) -> GainDesign:
-        """The shipped ``default_design(dt)`` with this candidate's design settings."""
-        base = default_design(dt)
+        """The shipped ``GainDesign(dt=dt)`` with this candidate's design settings."""
+        base = GainDesign(dt=dt)
         k_x_max, _, k_theta_max = base.gain_max
         return dataclasses.replace(
             base,
@@ -149,7 +149,7 @@ class Candidate:
 
 def shipped() -> Candidate:
     """The code's current defaults as a :class:`Candidate`."""
-    planner, design = PlannerParams(), default_design(0.5)
+    planner, design = PlannerParams(), GainDesign()
     return Candidate(
         inflate=planner.inflate,
         extend=planner.extend,

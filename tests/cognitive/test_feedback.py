@@ -265,7 +265,7 @@ def _law_acceleration(
     return a_v, a_w
 
 
-@pytest.mark.parametrize("law", ["corrected", "literal", "step-ahead"])
+@pytest.mark.parametrize("law", ["literal", "step-ahead"])
 def test_gain_gradient_matches_finite_differences(law: fb.GradientLaw) -> None:
     robot = RobotParams()
     jac = np.array([[0.5, 0.5], [0.1, -0.1], [-2.0, 2.0]])
@@ -292,7 +292,7 @@ def test_gain_gradient_matches_finite_differences(law: fb.GradientLaw) -> None:
     np.testing.assert_allclose(grad, numeric, rtol=1e-4, atol=1e-12)
 
 
-def test_gain_gradient_default_is_the_corrected_law_and_rejects_other_names() -> None:
+def test_gain_gradient_default_is_the_step_ahead_law_and_rejects_other_names() -> None:
     args = (
         (0.05, 0.03, 0.1),
         (0.0, 0.01, -0.3),
@@ -302,7 +302,8 @@ def test_gain_gradient_default_is_the_corrected_law_and_rejects_other_names() ->
         RobotParams(),
         0.5,
     )
-    np.testing.assert_array_equal(fb.gain_gradient(*args), fb.gain_gradient(*args, "corrected"))
+    np.testing.assert_array_equal(fb.gain_gradient(*args), fb.gain_gradient(*args, "step-ahead"))
     assert not np.allclose(fb.gain_gradient(*args, "literal"), fb.gain_gradient(*args))
-    with pytest.raises(ValueError, match="law must be"):
-        fb.gain_gradient(*args, "step_ahead")  # type: ignore[arg-type]
+    for name in ("step_ahead", "corrected"):  # the continuous-time law has no gain gradient
+        with pytest.raises(ValueError, match="law must be"):
+            fb.gain_gradient(*args, name)  # type: ignore[arg-type]

@@ -14,7 +14,6 @@ from baselines import files
 from baselines.cognitive import tune
 from baselines.cognitive.feedback import GainDesign
 from baselines.cognitive.planner import PlannerParams
-from baselines.cognitive.policy import default_design
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, TEST_SCENARIOS
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -29,7 +28,7 @@ def _shipped_tuning() -> dict[str, Any]:
 
 def test_defaults_are_the_chosen_candidate() -> None:
     chosen = _shipped_tuning()["chosen"]["settings"]
-    planner, design = PlannerParams(), default_design(0.5)
+    planner, design = PlannerParams(), GainDesign()
     assert planner.inflate == chosen["inflate"]
     assert planner.extend == chosen["extend"]
     assert planner.smoothness == chosen["smoothness"]
@@ -38,8 +37,6 @@ def test_defaults_are_the_chosen_candidate() -> None:
     assert design.natural_frequency == chosen["natural_frequency"]
     assert design.gain_max[1] == chosen["k_y_max"]
     assert tune.shipped() == tune.Candidate(**chosen)
-    # One default design: GainDesign's defaults are what default_design gives (Ts aside).
-    assert design == GainDesign() and default_design(0.25) == GainDesign(dt=0.25)
 
 
 def test_tuning_used_only_dev_scenarios() -> None:
