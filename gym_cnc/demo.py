@@ -31,6 +31,7 @@ import numpy as np
 import gym_cnc  # noqa: F401  (registers the environment ids)
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
 from gym_cnc.geometry import wrap_angle
+from gym_cnc.tracking import backstepping_command
 from gym_cnc.trajectories import Reference
 
 
@@ -94,10 +95,11 @@ def _tracking_action(
 ) -> np.ndarray:
     """Normalised torques that steer the robot onto reference sample ``k``.
 
-    Kanayama's law gives the velocity commands from the error in the robot frame (eq. 10)::
+    Kanayama's law (:func:`gym_cnc.tracking.backstepping_command`) gives the velocity commands
+    from the error in the robot frame (eq. 10)::
 
         v_c = v_r cos e_theta + k_x e_x
-        omega_c = omega_r + v_r (k_y e_y + k_theta sin e_theta)
+        omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta
 
     and the torques are those that reach (v_c, omega_c) at the end of the control period,
     a = (command - current) / Ts, through the inverse dynamics.
@@ -121,8 +123,9 @@ def _tracking_action(
     e_x, e_y = cos * dx + sin * dy, -sin * dx + cos * dy
     e_theta = wrap_angle(float(reference.theta[k]) - theta)
     v_ref, omega_ref = float(reference.v[k]), float(reference.omega[k])
-    v_c = v_ref * math.cos(e_theta) + gains.k_x * e_x
-    omega_c = omega_ref + v_ref * (gains.k_y * e_y + gains.k_theta * math.sin(e_theta))
+    v_c, omega_c = backstepping_command(
+        (e_x, e_y, e_theta), v_ref, omega_ref, (gains.k_x, gains.k_y, gains.k_theta)
+    )
     dt = reference.dt
     tau_left, tau_right = inverse_dynamics((v_c - v) / dt, (omega_c - omega) / dt, robot)
     action = np.array([tau_left, tau_right]) / robot.torque_limit

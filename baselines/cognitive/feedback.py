@@ -5,7 +5,9 @@ Pure functions; the policy composes them.
 * :func:`robot_frame_error` — eq. 10: the pose error rotated into the robot frame.
 * :func:`error_rate` — eq. 11: its time derivative under velocities (v, omega).
 * :func:`backstepping_command` — eq. 12 (Kanayama's law):
-  v_c = v_r cos e_theta + k_x e_x,  omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta.
+  v_c = v_r cos e_theta + k_x e_x,  omega_c = omega_r + k_y v_r e_y + k_theta v_r sin e_theta;
+  the one implementation is :func:`gym_cnc.tracking.backstepping_command`, imported here (the
+  demo's tracker uses it too).
 * :func:`command_rate` — eq. 13: the time derivative of v_c for frozen v_r, omega_r and gains.
 * :func:`pole_placement_gains` — eqs. 19–21: k* from the desired poles, three ways
   (``GainDesign.placement``): ``"exact"`` (default) assigns all three poles of the linearised
@@ -52,6 +54,7 @@ from typing import Literal
 import numpy as np
 
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
+from gym_cnc.tracking import backstepping_command
 
 Law = Literal["corrected", "literal"]
 GradientLaw = Literal["step-ahead", "literal"]
@@ -288,21 +291,6 @@ def error_rate(
         omega * e_y - v + v_ref * math.cos(e_th),
         -omega * e_x + v_ref * math.sin(e_th),
         omega_ref - omega,
-    )
-
-
-def backstepping_command(
-    error: tuple[float, float, float],
-    v_ref: float,
-    omega_ref: float,
-    gains: tuple[float, float, float],
-) -> tuple[float, float]:
-    """Eq. 12: the velocity command (v_c, omega_c) [m/s, rad/s]."""
-    e_x, e_y, e_th = error
-    kx, ky, kth = gains
-    return (
-        v_ref * math.cos(e_th) + kx * e_x,
-        omega_ref + ky * v_ref * e_y + kth * v_ref * math.sin(e_th),
     )
 
 
