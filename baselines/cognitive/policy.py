@@ -5,7 +5,7 @@
 1. the measured pose q(k), rebuilt from the observation and the environment's reference sample
    k (``gym_cnc.env.TrackingEnv`` observation entries 0–3, 6–7);
 2. one on-line adaptation step of the posture identifier (eqs. 4–6) on the measured q(k), for
-   the inputs it was given at k-1 (``identifier.adapt``), and its context advanced;
+   the inputs it was given at k-1 (``identifier_learning.adapt``), and its context advanced;
 3. the first step-ahead action (the paper's "best control data action was the first
    step-ahead action"): the identifier's prediction q_m(k+1) of the pose at the next sample,
    given the measured state and the torque being chosen; the errors of eq. 10 between the

@@ -1,4 +1,6 @@
-"""Tests of the posture identifier (modified Elman network, eqs. 4–6) and its trainer."""
+"""Tests of the posture identifier and its trainer: the modified Elman network, eqs. 4–5
+(``identifier``), its loss of eq. 6 and learning (``identifier_learning``), its weights file
+(``identifier_io``) and ``train_identifier``; one file, since they share the fixtures."""
 
 from __future__ import annotations
 
