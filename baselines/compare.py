@@ -53,7 +53,6 @@ only that line, never the results.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import multiprocessing
 import os
@@ -87,6 +86,7 @@ from baselines.comparison.scenarios import (
 )
 from baselines.files import check_writable
 from baselines.policies import POLICIES
+from gym_cnc import cli
 
 QUICK_OUT = "results/quick"
 CHECKPOINT_S = 60.0  # rewrite the episode cache at most this often during a run [s]
@@ -111,7 +111,7 @@ class Args:
     """At most this many episodes per scenario (its first seeds); default: every one (10, the
     exact paper episodes 1; 3 with --quick)."""
     quick: bool = False
-    """About a minute: the quick scenarios, 3 episodes each, into results/quick."""
+    """A short run: the quick scenarios, 3 episodes each, into results/quick."""
     workers: int | None = None
     """Worker processes; default os.cpu_count(); 1 runs everything in this process."""
     out: str | None = None
@@ -120,77 +120,25 @@ class Args:
     """Draw the aggregate figure and those of the exact paper episodes."""
     progress: bool = True
     """Show a progress bar."""
-    readme: str | None = None
-    """Also rewrite the results block of this Markdown file (between
-    ``report.README_BEGIN`` and ``report.README_END``)."""
+    readme: str | None = dataclasses.field(default=None, metadata={"cli": {"metavar": "FILE"}})
+    """Also rewrite the generated results block of this Markdown file (e.g. README.md)."""
     list_scenarios: bool = False
     """Print every scenario (name, split, kind, episodes, what differs) and exit."""
     reuse: bool = True
-    """Reuse the finished episodes of ``<out>/cache/`` whose inputs are unchanged; False runs
-    every episode (the cache is rewritten either way)."""
-
-
-def _names(values: list[str] | None) -> tuple[str, ...]:
-    """Names given space- or comma-separated."""
-    return tuple(n for v in values or () for n in v.split(",") if n)
+    """Reuse the finished episodes of ``<out>/cache/`` whose inputs are unchanged; --no-reuse
+    runs every episode (the cache is rewritten either way)."""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(
+        Args,
+        argv,
         prog="python -m baselines.compare",
-        description=(__doc__ or "").split("\n\n")[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=(
             f"policies: {', '.join(POLICIES)} (groups: {', '.join(POLICY_GROUPS)})\n"
             f"scenarios: see --list-scenarios (groups: {', '.join(SCENARIO_GROUPS)})"
         ),
-    )
-    parser.add_argument(
-        "--policies", nargs="+", help="policy names or groups (space or comma separated)"
-    )
-    parser.add_argument(
-        "--scenarios", nargs="+", help="scenario names or groups (space or comma separated)"
-    )
-    parser.add_argument(
-        "--episodes", type=int, help="at most this many episodes per scenario (default: all)"
-    )
-    parser.add_argument(
-        "--quick",
-        action="store_true",
-        help=f"quick scenarios, {QUICK_EPISODES} episodes each, into {QUICK_OUT}",
-    )
-    parser.add_argument("--workers", type=int, help="worker processes (default: os.cpu_count())")
-    parser.add_argument("--out", help=f"output folder (default results, {QUICK_OUT} with --quick)")
-    parser.add_argument("--no-figures", dest="figures", action="store_false", help="no figures")
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no bar")
-    parser.add_argument(
-        "--readme",
-        metavar="FILE",
-        help="also rewrite the results block of this Markdown file (e.g. README.md)",
-    )
-    parser.add_argument(
-        "--list-scenarios", action="store_true", help="print every scenario and its split, exit"
-    )
-    parser.add_argument(
-        "--reuse",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="reuse the finished episodes whose inputs are unchanged (default: yes)",
-    )
-    ns = parser.parse_args(argv)
-    return Args(
-        policies=_names(ns.policies),
-        scenarios=_names(ns.scenarios),
-        episodes=ns.episodes,
-        quick=ns.quick,
-        workers=ns.workers,
-        out=ns.out,
-        figures=ns.figures,
-        progress=ns.progress,
-        readme=ns.readme,
-        list_scenarios=ns.list_scenarios,
-        reuse=ns.reuse,
     )
 
 

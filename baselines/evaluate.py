@@ -13,7 +13,6 @@ as CSV.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import json
@@ -38,6 +37,7 @@ from baselines.comparison.jobs import (
 from baselines.comparison.scenarios import ComparisonScenario, scenario
 from baselines.policies import POLICIES, RANDOM_ENV_ID, make_policy
 from baselines.rl.hyperparams import ALGOS
+from gym_cnc import cli
 from gym_cnc.evaluation import Episode, metrics, rollout
 from gym_cnc.trajectories import Reference
 
@@ -68,36 +68,15 @@ class Args:
     """For the RL policies: the shipped model of this training seed (default: the default one)."""
 
 
-HELP: dict[str, str] = {
-    "policy": f"policy name: {', '.join(POLICIES)} (default: %(default)s)",
-    "env": "registered environment id (default: %(default)s)",
-    "episodes": "episodes, reset seeds seed, seed + 1, ... (default: %(default)s)",
-    "seed": "first reset seed, also the policy's seed where it takes one (default: %(default)s)",
-    "json": "write the mean and per-episode metrics to this JSON file",
-    "trajectory": "write the first episode's per-step trajectory to this CSV file",
-    "model": "for ppo, sac, td3: a train.py run directory instead of the shipped model",
-    "scenario": "a comparison scenario (python -m baselines.compare --list-scenarios)"
-    " instead of --env",
-    "train_seed": "for the RL policies: the shipped model of this training seed"
-    " (default: the default seed's)",
-}
-
-
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(
+        Args,
+        argv,
         prog="python -m baselines.evaluate",
         description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"policies: {', '.join(POLICIES)}",
     )
-    for field in dataclasses.fields(Args):
-        default = field.default
-        kind = int if isinstance(default, int) or field.name == "train_seed" else str
-        flag = f"--{field.name.replace('_', '-')}"
-        parser.add_argument(
-            flag, dest=field.name, type=kind, default=default, help=HELP[field.name]
-        )
-    return Args(**vars(parser.parse_args(argv)))
 
 
 def write_trajectory(path: str | Path, episode: Episode, replanned: Reference | None) -> None:

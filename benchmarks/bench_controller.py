@@ -42,7 +42,6 @@ if __name__ == "__main__":
     # matrices. It has to be set before numpy is imported.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import argparse
 import contextlib
 import dataclasses
 import json
@@ -59,6 +58,7 @@ import gym_cnc
 from baselines.cognitive import train_identifier
 from baselines.cognitive.planner import replan
 from baselines.policies import make_policy
+from gym_cnc import cli
 from gym_cnc.evaluation import rollout
 from gym_cnc.registration import PAPER_ENV_IDS
 
@@ -72,50 +72,47 @@ NMPC_P95_TARGET_S = 0.25
 
 
 @dataclasses.dataclass
-class Args:
+class Options:
+    """The command line; :func:`parse_args` resolves the defaults that depend on ``--quick``."""
+
     quick: bool = False
     """fewer episodes, re-plans and Pendulum steps, 30 identifier epochs: a smoke check"""
-    json: str | None = None
+    json: str | None = dataclasses.field(default=None, metadata={"cli": {"metavar": "FILE"}})
     """also write the results to this JSON file"""
     identifier: bool = True
     """time the off-line identifier training (table c)"""
     references: bool = True
     """time nmpc and oracle (table d)"""
-    episodes: int = 5
-    """episodes per (controller, env) for the per-step times"""
-    replans: int = 10
-    """PSO seeds per obstacle env for the re-plan times"""
-    pendulum_steps: int = 20_000
-    """Pendulum-v1 steps timed for the reference"""
+    episodes: int | None = None
+    """episodes per (controller, env) for the per-step times (default: 5, 1 with --quick)"""
+    replans: int | None = None
+    """PSO seeds per obstacle env for the re-plan times (default: 10, 3 with --quick)"""
     identifier_epochs: int | None = None
-    """identifier epochs; None for train_identifier's default (30 with --quick)"""
+    """identifier epochs (default: train_identifier's, 30 with --quick)"""
     seed: int = 0
     """reset seed of the environments and first PSO seed"""
 
 
+@dataclasses.dataclass
+class Args:
+    """What one run measures (:class:`Options` with every default resolved)."""
+
+    quick: bool = False
+    json: str | None = None
+    identifier: bool = True
+    references: bool = True
+    episodes: int = 5
+    replans: int = 10
+    pendulum_steps: int = 20_000
+    """Pendulum-v1 steps timed for the reference (2 000 with --quick)"""
+    identifier_epochs: int | None = None
+    seed: int = 0
+
+
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short runs, for a smoke check")
-    parser.add_argument("--json", metavar="FILE", default=None, help="write results as JSON")
-    parser.add_argument(
-        "--no-identifier",
-        dest="identifier",
-        action="store_false",
-        help="skip the identifier training time",
-    )
-    parser.add_argument(
-        "--no-references",
-        dest="references",
-        action="store_false",
-        help="skip nmpc and oracle (table d)",
-    )
-    parser.add_argument("--episodes", type=int, default=None, help="episodes per controller/env")
-    parser.add_argument("--replans", type=int, default=None, help="PSO seeds per obstacle env")
-    parser.add_argument("--identifier-epochs", type=int, default=None, help="identifier epochs")
-    parser.add_argument("--seed", type=int, default=0)
-    ns = parser.parse_args(argv)
-    quick = bool(ns.quick)
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    ns = cli.parse(Options, argv, prog="python benchmarks/bench_controller.py")
+    quick = ns.quick
     return Args(
         quick=quick,
         json=ns.json,

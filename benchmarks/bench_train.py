@@ -21,7 +21,6 @@ timed after ``learning_starts`` so that they measure gradient steps, as training
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -33,6 +32,7 @@ from typing import Any
 import gym_cnc  # noqa: F401
 from baselines.rl import training, vec_env
 from baselines.rl.hyperparams import ALGOS, algorithm_class, load_hyperparams, split
+from gym_cnc import cli
 
 OUR_ID = "gym_cnc/LemniscateObstacle-v0"
 REFERENCE_ID = "Pendulum-v1"
@@ -46,30 +46,25 @@ RUNS: tuple[tuple[str, str, Callable[..., Any]], ...] = (
 
 @dataclasses.dataclass
 class Args:
+    """The command line."""
+
     quick: bool = False
-    """shorter runs for a smoke check"""
-    algos: tuple[str, ...] = ALGOS
+    """shorter runs, for a smoke check"""
+    algos: tuple[str, ...] = dataclasses.field(
+        default=ALGOS, metadata={"cli": {"choices": list(ALGOS)}}
+    )
     """which algorithms to measure"""
-    json: str | None = None
+    json: str | None = dataclasses.field(default=None, metadata={"cli": {"metavar": "FILE"}})
     """also write the results to this JSON file"""
     repeats: int = 2
     """timed runs per env (the best is kept)"""
     n_envs: int | None = None
-    """environment copies for every run; the hyperparameter file's if None"""
+    """environment copies for every run (default: the hyperparameter file's)"""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short runs")
-    parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
-    parser.add_argument("--json", metavar="FILE", default=None, help="write results as JSON")
-    parser.add_argument("--repeats", type=int, default=2)
-    parser.add_argument("--n-envs", type=int, default=None, help="copies (default: the file's)")
-    ns = parser.parse_args(argv)
-    return Args(
-        quick=ns.quick, algos=tuple(ns.algos), json=ns.json, repeats=ns.repeats, n_envs=ns.n_envs
-    )
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(Args, argv, prog="python benchmarks/bench_train.py")
 
 
 def frames_per_second(

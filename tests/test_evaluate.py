@@ -97,12 +97,6 @@ def test_episodes_of_the_cognitive_policy_follow_the_seed() -> None:
     assert both["episodes"][0]["replanned_mse_y"] != both["episodes"][1]["replanned_mse_y"]
 
 
-def test_every_option_has_help() -> None:
-    from baselines.evaluate import HELP
-
-    assert set(HELP) == {f.name for f in dataclasses.fields(Args)}
-
-
 def test_an_rl_policy_is_evaluated_in_its_models_action_mode() -> None:
     """The shipped PPO commands velocities: evaluate builds the env in that mode by itself."""
     from baselines.evaluate import _environment
