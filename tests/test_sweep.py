@@ -199,7 +199,7 @@ def test_the_ray_backend_gives_the_local_results(
 def test_an_interrupted_sweep_resumes_and_ends_as_an_uninterrupted_one(
     local_sweep: tuple[Path, list[RunResult]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from baselines.rl import training
+    from baselines.rl import callbacks
 
     local_root, _ = local_sweep
     # One worker: the runs go on in this process, where the crash below is patched in.
@@ -207,7 +207,7 @@ def test_an_interrupted_sweep_resumes_and_ends_as_an_uninterrupted_one(
     foreign = _run_dir(tmp_path, "ppo", 2)
     foreign.mkdir(parents=True)
     (foreign / "notes.txt").write_text("not a run")
-    real = training.save_checkpoint
+    real = callbacks.save_checkpoint
 
     def crash(run_dir: Path, model: Any, *rest: Any) -> Path:
         # Seed 0 dies writing its checkpoint of step 256: its latest one is step 128's.
@@ -215,7 +215,7 @@ def test_an_interrupted_sweep_resumes_and_ends_as_an_uninterrupted_one(
             raise RuntimeError("simulated crash")
         return real(run_dir, model, *rest)
 
-    monkeypatch.setattr(training, "save_checkpoint", crash)
+    monkeypatch.setattr(callbacks, "save_checkpoint", crash)
     first = main(args)
     monkeypatch.undo()
     assert [r.status for r in first] == ["failed", "trained", "failed"]

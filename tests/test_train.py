@@ -374,7 +374,7 @@ def test_models_table_reads_the_metadata(tmp_path: Path) -> None:
 
 
 def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
-    from baselines.rl.training import eval_score
+    from baselines.rl.callbacks import eval_score
 
     path = tmp_path / "best.yaml"
     path.write_text(TINY.format(extra=TINY_EXTRA["sac"] + "\n  keep: best"))
@@ -401,7 +401,7 @@ def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
 
 def test_evaluation_episodes_come_from_the_dev_split() -> None:
     from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
-    from baselines.rl.training import evaluation_episodes
+    from baselines.rl.callbacks import evaluation_episodes
 
     square = evaluation_episodes("gym_cnc/SquareObstacle-v0", "dev", 2)
     names = sorted({e.scenario for e in square})
@@ -418,7 +418,8 @@ def test_evaluation_episodes_come_from_the_dev_split() -> None:
 
 
 def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:
-    from baselines.rl.training import make_vec_env, prefill
+    from baselines.rl.training import make_vec_env
+    from baselines.rl.warmstart import prefill
 
     main(_args(tmp_path, "td3", "source"))
     venv = make_vec_env("gym_cnc/Square-v0", 1, 0, True)
@@ -441,7 +442,7 @@ def test_prefill_stores_the_policys_own_steps(tmp_path: Path) -> None:
 
 
 def test_zero_input_weights_silences_the_unseen_entries(tmp_path: Path) -> None:
-    from baselines.rl.training import zero_input_weights
+    from baselines.rl.warmstart import zero_input_weights
 
     main(_args(tmp_path, "sac", "source"))
     policy = SB3Policy(tmp_path / "source", algo="sac").model.policy
@@ -502,23 +503,23 @@ def _assert_same_run(first: Path, second: Path, algo: str) -> None:
 def test_a_crashed_run_is_refused_then_resumes_exactly(
     tmp_path: Path, algo: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from baselines.rl import training
+    from baselines.rl import callbacks
 
     main(_resume_args(tmp_path, algo, "a"))
     # Run b dies at its evaluation of step 256: its last checkpoint is step 128's, and it has
     # written the evaluation of step 192 after it.
-    real = training.evaluate_model
+    real = callbacks.evaluate_model
 
     def crash(model: Any, venv: Any, episodes: Any) -> dict[str, float]:
         if model.num_timesteps >= 256:
             raise RuntimeError("simulated crash")
         return real(model, venv, episodes)
 
-    monkeypatch.setattr(training, "evaluate_model", crash)
+    monkeypatch.setattr(callbacks, "evaluate_model", crash)
     args = _resume_args(tmp_path, algo, "b")
     with pytest.raises(RuntimeError, match="simulated crash"):
         main(args)
-    monkeypatch.setattr(training, "evaluate_model", real)
+    monkeypatch.setattr(callbacks, "evaluate_model", real)
     run_dir = tmp_path / "b"
     assert [int(r[0]) for r in _eval_rows(run_dir)[1:]] == [64, 128, 192]
     assert sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == ["step_128"]
@@ -782,8 +783,8 @@ def test_atomic_dir_replaces_a_folder_whole(tmp_path: Path) -> None:
 def test_a_velocity_mode_model_is_trained_evaluated_and_run_in_velocity_mode(
     tmp_path: Path,
 ) -> None:
+    from baselines.rl.callbacks import evaluation_episodes
     from baselines.rl.policy import load_policy
-    from baselines.rl.training import evaluation_episodes
 
     hyperparams = tmp_path / "ppo.yaml"
     extra = TINY_EXTRA["ppo"] + "\n  env_kwargs: {action_mode: velocity}"

@@ -8,7 +8,8 @@ training id, or, for a model trained before the dev split, the training id's res
 against environment steps, log-log, one colour per algorithm, the default seed
 (:func:`baselines.rl.policy.default_train_seed`) solid and any other seed thin and dashed.
 Collided evaluations are marked with a cross (their MSE covers only the steps before the
-collision).
+collision). One plotter, :func:`plot_curves`, draws it, and also each run's
+``learning_curve.png`` (``train.py``: one panel, that run's curve).
 
 ``--table`` also prints, from each model's ``metadata.json``, a Markdown table of the shipped
 models, one row per training seed, the default one marked: training seed, steps (and, with
@@ -40,30 +41,6 @@ def read_curve(path: Path) -> dict[str, list[float]]:
     return {key: [float(r[key]) for r in rows] for key in (rows[0] if rows else {})}
 
 
-def plot_learning_curve(csv_path: Path, out: Path, title: str) -> None:
-    """One run's tracking MSE per component and mean episode return against steps (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from gym_cnc.figures import save_figure
-
-    curve = read_curve(csv_path)
-    if not curve.get("timesteps"):
-        return
-    steps = curve["timesteps"]
-    fig, (ax_mse, ax_ret) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
-    for key, label in (("mse_x", "x [m²]"), ("mse_y", "y [m²]"), ("mse_theta", "θ [rad²]")):
-        ax_mse.semilogy(steps, [max(v, 1e-8) for v in curve[key]], label=label)
-    ax_mse.set(xlabel="environment steps", ylabel="tracking MSE (eq. 41)", title=title)
-    ax_mse.legend(fontsize=8)
-    ax_ret.plot(steps, curve["ep_return"])
-    ax_ret.set(xlabel="environment steps", ylabel="mean training episode return")
-    save_figure(fig, out)
-    plt.close(fig)
-
-
 def _families(models_dir: Path, name: str) -> dict[tuple[str, str], dict[int, Path]]:
     """(algo, EnvName) -> {seed: folder} for every ``seed<k>/`` folder holding ``name``."""
     out: dict[tuple[str, str], dict[int, Path]] = {}
@@ -75,8 +52,21 @@ def _families(models_dir: Path, name: str) -> dict[tuple[str, str], dict[int, Pa
     return {k: dict(sorted(v.items())) for k, v in sorted(out.items())}
 
 
-def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]:
-    """Draw the figure into ``out``; returns the CSV files it read."""
+def plot_curves(out: Path, panels: dict[str, dict[str, list[tuple[Path, bool]]]]) -> list[Path]:
+    """Draw learning curves into ``out`` (PNG): one column per panel, two rows.
+
+    Args:
+        out: the figure's file.
+        panels: title -> algorithm -> its runs' ``evaluations.csv``, each with whether it is
+            the default seed (drawn solid and labelled with the algorithm; any other thin and
+            dashed). The top row is the position MSE (x + y), the bottom one the heading MSE,
+            against environment steps, log-log, one colour per algorithm; collided evaluations
+            are marked with a cross. Used for the shipped models (:func:`plot_learning_curves`)
+            and for one run's ``learning_curve.png`` (``train.py``).
+
+    Returns:
+        The CSV files it read, in the order drawn.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -84,27 +74,19 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
 
     from gym_cnc.figures import save_figure
 
-    families = _families(models_dir, "evaluations.csv")
-    envs = sorted({env for _, env in families})
-    if not envs:
-        raise ValueError(f"no evaluations.csv under {models_dir}")
     fig, axes = plt.subplots(
-        2, len(envs), figsize=(3.2 * len(envs), 5.2), squeeze=False, layout="constrained"
+        2, len(panels), figsize=(3.2 * len(panels), 5.2), squeeze=False, layout="constrained"
     )
     csvs = []
-    for col, env in enumerate(envs):
+    for col, (title, runs) in enumerate(panels.items()):
         top, bottom = axes[0, col], axes[1, col]
-        for algo in ALGOS:
-            folders = families.get((algo, env), {})
-            default = rank_seeds(folders)[0] if folders else None
-            for seed, folder in folders.items():
-                csvs.append(folder / "evaluations.csv")
-                curve = read_curve(csvs[-1])
+        for algo, curves in runs.items():
+            for path, default in curves:
+                csvs.append(path)
+                curve = read_curve(path)
                 steps = curve["timesteps"]
                 position = [x + y for x, y in zip(curve["mse_x"], curve["mse_y"], strict=True)]
-                style = (
-                    {"label": algo} if seed == default else {"lw": 0.8, "ls": "--", "alpha": 0.6}
-                )
+                style = {"label": algo} if default else {"lw": 0.8, "ls": "--", "alpha": 0.6}
                 for ax, values in ((top, position), (bottom, curve["mse_theta"])):
                     ax.loglog(steps, [max(v, 1e-6) for v in values], color=COLOURS[algo], **style)
                     hits = [i for i, c in enumerate(curve["collided"]) if c > 0]
@@ -114,7 +96,7 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
                         "x",
                         color=COLOURS[algo],
                     )
-        top.set_title(env, fontsize=9)
+        top.set_title(title, fontsize=9)
         top.set_ylabel("MSE x + y [m²]")
         bottom.set_ylabel("MSE θ [rad²]")
         bottom.set_xlabel("environment steps (log scale)")
@@ -123,6 +105,29 @@ def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]
     save_figure(fig, out)
     plt.close(fig)
     return csvs
+
+
+def plot_learning_curves(out: Path, models_dir: Path = MODELS_DIR) -> list[Path]:
+    """Draw the shipped models' figure into ``out``, one panel per env id; returns the CSV files
+    it read.
+
+    Raises:
+        ValueError: no ``evaluations.csv`` under ``models_dir``.
+    """
+    families = _families(models_dir, "evaluations.csv")
+    envs = sorted({env for _, env in families})
+    if not envs:
+        raise ValueError(f"no evaluations.csv under {models_dir}")
+    panels: dict[str, dict[str, list[tuple[Path, bool]]]] = {}
+    for env in envs:
+        panels[env] = {}
+        for algo in ALGOS:
+            folders = families.get((algo, env), {})
+            default = rank_seeds(folders)[0] if folders else None
+            runs = [(f / "evaluations.csv", seed == default) for seed, f in folders.items()]
+            if runs:
+                panels[env][algo] = runs
+    return plot_curves(out, panels)
 
 
 def _g(value: float) -> str:

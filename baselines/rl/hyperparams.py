@@ -15,7 +15,7 @@ defaults key by key. Two kinds of key are allowed:
   ``train.py`` run directory; training then continues from its weights and observation
   statistics), and
   ``keep`` (``last``, the default: ship the model as training ends; ``best``: the one of the
-  evaluation during training with the best score, :func:`baselines.rl.training.eval_score`),
+  evaluation during training with the best score, :func:`baselines.rl.callbacks.eval_score`),
   and ``eval_on`` (``dev``, the default: the evaluation episodes are the first
   ``eval_episodes`` seeds of every dev scenario of the comparison derived from the training id,
   every dev scenario for ``gym_cnc/RandomTracking-v0``, see ``baselines.comparison.scenarios``;

@@ -16,7 +16,7 @@ says the run normalised, statistics of another shape than the model's observatio
 :func:`default_train_seed`, chosen by a rule on the dev split (never a test scenario): among the
 seeds whose final evaluation (``final_metrics`` in ``metadata.json``) was on the dev scenarios
 (``run.eval_on`` ``dev``, which ``evaluated_on`` lists), the first by
-:func:`baselines.rl.training.eval_score` (share of failed episodes, then the MSE sum of eq. 41),
+:func:`baselines.rl.callbacks.eval_score` (share of failed episodes, then the MSE sum of eq. 41),
 ties to the lowest seed; a seed not evaluated on dev is eligible only if none is, ranked the
 same way. ``make_policy(..., train_seed=k)`` loads seed ``k``.
 """
@@ -123,10 +123,10 @@ def rank_seeds(folders: dict[int, Path]) -> list[int]:
     """The seeds of ``folders`` (seed -> model directory), best first by the default rule.
 
     See the module docstring: dev-evaluated seeds first, each group by
-    :func:`baselines.rl.training.eval_score` of its ``final_metrics`` (a NaN counts as the
+    :func:`baselines.rl.callbacks.eval_score` of its ``final_metrics`` (a NaN counts as the
     worst), ties to the lower seed; a seed without metadata or final metrics comes last.
     """
-    from baselines.rl.training import eval_score
+    from baselines.rl.callbacks import eval_score
 
     def key(seed: int) -> tuple[bool, float, float, int]:
         meta = read_metadata(folders[seed])

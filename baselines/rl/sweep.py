@@ -19,7 +19,7 @@ path). A run's files and results do not depend on the backend nor on the number 
 each run is seeded and runs torch on one thread (``baselines/rl/training.py``).
 
 **Resumable.** A task does what its run directory calls for
-(:func:`baselines.rl.training.run_status`):
+(:func:`baselines.rl.rundir.run_status`):
 
 * nothing there: train (status ``trained``);
 * a finished run: skip it (``skipped``), provided it is this task's run (algorithm, env id,
@@ -40,7 +40,7 @@ every run (algo, env, seed, status, steps, training wall time, the final dev MSE
 share of failed episodes from the run's ``metadata.json`` ``final_metrics``), also written to
 ``<runs-dir>/sweep.csv`` (rewritten, atomically, as each run finishes; runs not done yet are
 ``pending``). With ``--ship``, every finished run (a skipped one too) is copied into
-``baselines/models/<algo>/<EnvName>/seed<k>/`` (:func:`baselines.rl.training.ship`) by this
+``baselines/models/<algo>/<EnvName>/seed<k>/`` (:func:`baselines.rl.rundir.ship`) by this
 process, so that on a cluster the models go into the checkout that started the sweep.
 """
 
@@ -66,7 +66,8 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from baselines import files
-from baselines.rl import training
+from baselines.rl import rundir, training
+from baselines.rl.callbacks import eval_score
 from baselines.rl.hyperparams import ALGOS, load_hyperparams
 from baselines.rl.policy import METADATA_FILE, env_name, read_metadata
 
@@ -202,7 +203,7 @@ class RunResult:
             row["steps"] = self.metadata["timesteps"]
             row["wall_s"] = self.metadata["wall_time_s"]
             row |= {key: final[key] for key in ("mse_x", "mse_y", "mse_theta")}
-            row["failed"] = training.eval_score(final)[0]
+            row["failed"] = eval_score(final)[0]
         return row
 
 
@@ -247,7 +248,7 @@ def waves(tasks: list[Task], ship: bool) -> list[list[Task]]:
     """The tasks in waves: a run that warm-starts from a run of this sweep comes after it.
 
     A run whose hyperparameters say ``init_from: <id>`` starts from the shipped model of that
-    id and of its own seed (``baselines.rl.training.init_source``); when the sweep trains that
+    id and of its own seed (``baselines.rl.warmstart.init_source``); when the sweep trains that
     model too, the run goes in a later wave, which starts once the earlier waves have finished
     and been shipped. Order of the grid within a wave.
 
@@ -287,7 +288,7 @@ def finished_result(task: Task) -> RunResult | None:
             hyperparameters or number of timesteps (the message names them).
     """
     run_dir = Path(task.run_dir)
-    if training.run_status(run_dir) != "finished":
+    if rundir.run_status(run_dir) != "finished":
         return None
     meta = read_metadata(run_dir)
     ran = meta.get("args", {})
@@ -320,8 +321,8 @@ def _train(task: Task) -> RunResult:
         return skipped
     run_dir = Path(task.run_dir)
     resume, overwrite = None, False
-    if training.run_status(run_dir) == "unfinished":
-        found = training.checkpoints(run_dir)
+    if rundir.run_status(run_dir) == "unfinished":
+        found = rundir.checkpoints(run_dir)
         if found:
             resume = list(found.values())[-1]
         else:  # it died before its first checkpoint: nothing to resume, start again
@@ -447,7 +448,7 @@ def _shipped(result: RunResult, ship: bool) -> RunResult:
         return result
     task = result.task
     try:
-        training.ship(Path(task.run_dir), task.algo, task.env, task.seed)
+        rundir.ship(Path(task.run_dir), task.algo, task.env, task.seed)
     except Exception as error:
         return dataclasses.replace(
             result, status="failed", error=f"finished, but not shipped: {_message(error)}"
