@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gym_cnc import dynamics
+from gym_cnc import dynamics, observation
 from gym_cnc.actions import ActionMode, parse_action_mode
 from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.randomization import EpisodeRandomization, parse_randomization
@@ -423,6 +423,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         ref = scenario.reference
         self._ref = ref
         self._ref_rows = ref.as_array().tolist()  # plain floats for the hot path
+        self._ref_headings = wrap_angle(ref.theta).tolist()  # theta_r wrapped, for the info
         self._last = ref.num_samples - 1
         self._robot = scenario.robot
         self._nominal = scenario.nominal_robot
@@ -495,10 +496,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             collided,
             self.reward_weights,
         )
-        x0, x1, y0, y1 = self.task.arena
-        outside = not (x0 <= x <= x1 and y0 <= y <= y1)
-        terminated = outside or (collided and self.terminate_on_collision)
-        truncated = self._k >= self._last and not terminated
+        terminated, truncated = observation.episode_end(
+            (x, y), self.task.arena, collided, self.terminate_on_collision, self._k, self._last
+        )
 
         info = self._info(clearance, collided, distance)
         for name, value in zip(REWARD_TERMS, terms, strict=True):
@@ -554,58 +554,40 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         )
 
     def _observation(self) -> np.ndarray:
-        x, y, theta, v, omega = self._state
-        rows = self._ref_rows
-        xr, yr, thr, vr, wr = rows[self._k]
-        c, s = math.cos(theta), math.sin(theta)
-        dx, dy = xr - x, yr - y
-        e_theta = thr - theta
-        obs = [
-            c * dx + s * dy,
-            -s * dx + c * dy,
-            math.sin(e_theta),
-            math.cos(e_theta),
-            vr,
-            wr,
-            v,
-            omega,
-            self._action[0],
-            self._action[1],
-        ]
-        last = self._last
-        for k in self.preview_steps:
-            px, py = rows[min(self._k + k, last)][:2]
-            dx, dy = px - x, py - y
-            obs += (c * dx + s * dy, -s * dx + c * dy)
+        x, y, theta = self._state[:3]
+        rows, k, last = self._ref_rows, self._k, self._last
+        previews = [rows[min(k + j, last)][:2] for j in self.preview_steps]
         if len(self.task.obstacles):
             scale = 1.0 / self.sensor_range
-            obs += [
+            ranges = [
                 r * scale
                 for r in self.task.obstacles.ranges(
                     x, y, theta, self.sensor_angles, self.sensor_range
                 )
             ]
         else:
-            obs += [1.0] * len(self.sensor_angles)
-        return np.array(obs, dtype=np.float32)
+            ranges = [1.0] * len(self.sensor_angles)
+        entries = observation.observation(self._state, rows[k], previews, self._action, ranges)
+        return np.array(entries, dtype=np.float32)
 
     def _info(
         self, clearance: float, collided: bool, distance: float | None = None
     ) -> dict[str, Any]:
-        x, y, theta, v, omega = self._state
-        xr, yr, thr = self._ref_rows[self._k][:3]
+        x, y = self._state[:2]
+        xr, yr = self._ref_rows[self._k][:2]
         if distance is None:
             distance = math.hypot(xr - x, yr - y)
-        return {
-            "pose": np.array((x, y, wrap_angle(theta))),
-            "reference_pose": np.array((xr, yr, wrap_angle(thr))),
-            "time": self._k * self.scenario.control_dt,
-            "torque": np.array(self._torque),
-            "velocity": np.array((v, omega)),
-            "collided": bool(collided),
-            "clearance": clearance,
-            "tracking_error": distance,
-        }
+        return observation.info(
+            self._state,
+            (xr, yr),
+            self._ref_headings[self._k],
+            self._k * self.scenario.control_dt,
+            np.array(self._torque),
+            bool(collided),
+            clearance,
+            distance,
+            _vector,
+        )
 
     # -- for controllers and plots ---------------------------------------------------------
 
@@ -618,6 +600,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step_index(self) -> int:
         """k, the index of the current reference sample."""
         return self._k
+
+
+def _vector(*entries: float) -> FloatArray:
+    """The floats as one array (the info's pose, reference pose and velocity)."""
+    return np.array(entries)
 
 
 def _sequence(name: str, value: Any) -> list[Any]:

@@ -20,7 +20,6 @@ Only numpy and gymnasium: nothing here depends on a particular controller.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time as _time
 from typing import Any, Protocol
 
@@ -28,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from gym_cnc.dynamics import wheel_speeds
-from gym_cnc.geometry import FloatArray
+from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.trajectories import Reference
 
 
@@ -130,13 +129,9 @@ def rollout(
     )
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return np.asarray((angle + math.pi) % (2.0 * math.pi) - math.pi)
-
-
 def _mse(pose: np.ndarray, reference: np.ndarray) -> tuple[float, float, float]:
     err = reference - pose
-    err[:, 2] = _wrap(err[:, 2])
+    err[:, 2] = wrap_angle(err[:, 2])  # squared below: its -pi for +pi changes nothing
     mse = np.mean(err**2, axis=0)
     return float(mse[0]), float(mse[1]), float(mse[2])
 

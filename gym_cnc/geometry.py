@@ -1,8 +1,9 @@
 """Planar geometry: angle wrapping, frame rotation and convex-polygon queries.
 
-Pure functions with no state. Scalar versions work on plain Python floats (the single
-environment's hot path, see ``docs/performance.md``); the ``*_batch`` versions work on numpy
-arrays (the vector environment and the planners).
+Pure functions with no state. :func:`wrap_angle` and :func:`robot_frame` take plain Python
+floats (the single environment's hot path, see ``docs/performance.md``) or numpy arrays (the
+vector environment) alike; the polygon queries work on numpy arrays (the vector environment,
+the obstacle map's batch queries and the planners).
 
 Polygons are ``(N, 2)`` arrays of vertices in metres, convex and counter-clockwise after
 :func:`as_convex_polygon`.
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,46 +21,60 @@ from numpy.typing import ArrayLike, NDArray
 from gym_cnc.validation import real_array
 
 FloatArray = NDArray[np.float64]
+_TWO_PI = 2.0 * math.pi
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to [-pi, pi).
+@overload
+def wrap_angle(angle: float) -> float: ...
+
+
+@overload
+def wrap_angle(angle: FloatArray) -> FloatArray: ...
+
+
+def wrap_angle(angle: Any) -> Any:
+    """Wrap an angle to [-pi, pi): a float, or elementwise a float64 array (or numpy scalar).
+
+    The one wrap of the package: ``(a + pi) mod 2 pi - pi``, the same bits for a float and for
+    an array element (Python's ``%`` and ``np.mod`` round alike).
 
     Args:
-        angle: angle [rad].
+        angle: angle [rad], a float or an array.
 
     Returns:
-        The same direction as an angle in [-pi, pi) [rad].
+        The same direction as an angle in [-pi, pi) [rad], of ``angle``'s type and shape; NaN
+        stays NaN.
 
     >>> round(wrap_angle(3 * math.pi / 2), 6)
     -1.570796
+    >>> wrap_angle(np.array([math.pi, -3 * math.pi / 2])).round(6).tolist()
+    [-3.141593, 1.570796]
     """
-    wrapped = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    wrapped = (angle + math.pi) % _TWO_PI - math.pi
     # For an angle a hair below -pi (e.g. nextafter(-pi, -inf)) the modulo rounds up to 2 pi
-    # and the result would be +pi, outside [-pi, pi); it is the same direction as -pi.
-    return -math.pi if wrapped >= math.pi else wrapped
+    # and the result is +pi, outside [-pi, pi): it is the same direction as -pi, and
+    # pi - 2 pi is exactly -pi. Arithmetic rather than a branch, so that floats and arrays
+    # share it (NaN stays NaN: the comparison is false).
+    return wrapped - _TWO_PI * (wrapped >= math.pi)
 
 
-def wrap_angle_batch(angle: ArrayLike) -> FloatArray:
-    """Array version of :func:`wrap_angle`."""
-    wrapped = np.mod(np.asarray(angle, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
-    # Same rounding guard as in wrap_angle (NaN stays NaN: the comparison is false).
-    return np.where(wrapped >= np.pi, -np.pi, wrapped)
+def robot_frame(dx: Any, dy: Any, cos_theta: Any, sin_theta: Any) -> tuple[Any, Any]:
+    """Rotate a world-frame vector into the robot frame: by -theta (the rotation of eq. 10).
 
-
-def to_robot_frame(dx: float, dy: float, theta: float) -> tuple[float, float]:
-    """Rotate a world-frame vector into the robot frame (the rotation of eq. 10).
+    Floats, or numpy arrays that broadcast (the vector env rotates every row's reference points
+    at once); the caller gives cos(theta) and sin(theta), computed once per pose.
 
     Args:
         dx, dy: world-frame components [m].
-        theta: robot heading [rad].
+        cos_theta, sin_theta: of the robot heading theta.
 
     Returns:
         (forward, left) components in the robot frame [m].
+
+    >>> robot_frame(0.0, 2.0, 0.0, 1.0)  # heading +y: world +y is straight ahead
+    (2.0, 0.0)
     """
-    c = math.cos(theta)
-    s = math.sin(theta)
-    return c * dx + s * dy, -s * dx + c * dy
+    return cos_theta * dx + sin_theta * dy, cos_theta * dy - sin_theta * dx
 
 
 def as_convex_polygon(vertices: ArrayLike, name: str = "vertices") -> FloatArray:
@@ -141,16 +156,6 @@ def edge_normals(poly: FloatArray) -> tuple[FloatArray, FloatArray]:
     normals /= np.hypot(normals[:, 0], normals[:, 1])[:, None]
     offsets = np.sum(normals * poly, axis=1)
     return normals, offsets
-
-
-def signed_distance(px: float, py: float, poly: FloatArray) -> float:
-    """Signed distance from a point to a convex polygon [m]: negative inside.
-
-    Args:
-        px, py: the point [m].
-        poly: (N, 2) counter-clockwise convex polygon [m].
-    """
-    return float(signed_distance_batch(np.array([[px, py]]), poly)[0])
 
 
 def signed_distance_batch(points: ArrayLike, poly: FloatArray) -> FloatArray:

@@ -6,6 +6,8 @@ Every row gives what a single env reset with the same seed gives (observation, r
 termination, truncation and info), because both call the same functions:
 
 * the plant, eqs. 2–3: :func:`gym_cnc.dynamics.step` with ``xp=numpy`` on (N,) arrays;
+* the observation, the episode's end and the info: :mod:`gym_cnc.observation`, with
+  ``xp=numpy`` on (N,) arrays;
 * the reward: :func:`gym_cnc.rewards.reward_terms` with ``xp=numpy``;
 * clearance and range sensing: :func:`gym_cnc.geometry.edges_signed_distance` and
   :func:`gym_cnc.geometry.edges_ray_distance` over all robots × polygons × edges at once, on
@@ -30,7 +32,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from gym_cnc import dynamics
+from gym_cnc import dynamics, observation
 from gym_cnc.dynamics import Disturbance, DisturbanceRows
 from gym_cnc.env import INFO_KEYS, TrackingEnv
 from gym_cnc.geometry import (
@@ -39,7 +41,7 @@ from gym_cnc.geometry import (
     edges_ray_distance,
     edges_signed_distance,
     padded_edges,
-    wrap_angle_batch,
+    wrap_angle,
 )
 from gym_cnc.random_env import RandomTrackingEnv
 from gym_cnc.rewards import REWARD_TERMS, reward_terms
@@ -363,7 +365,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         obs, info, (e_theta, distance, collided) = self._evaluate(None)
         terms = reward_terms(
             distance,
-            wrap_angle_batch(e_theta),
+            wrap_angle(e_theta),
             (self._effort[:, 0], self._effort[:, 1]),
             (previous[:, 0], previous[:, 1]),
             collided,
@@ -611,51 +613,48 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         distance to the reference point [m], collided).
         """
         sel: IntArray | slice = slice(None) if rows is None else rows
-        x, y, theta, v, omega = (column[sel] for column in self._current_state())
+        state = tuple(column[sel] for column in self._current_state())
+        x, y, theta = state[:3]
         k = self._k[sel]
-        n = len(x)
         # The reference samples at k and at k + preview (clamped to the last). Arrays here
         # put the rows last: numpy is slow on many short inner loops.
         index = np.minimum(k + self._lookahead[:, None], self._last[sel])  # (1 + n_preview, n)
         if self._row_base is not None:
             index += self._row_base[sel]
-        ref_xy = self._ref_xy.reshape(-1, 2).take(index, axis=0)  # (1 + n_preview, n, 2)
-        ref_now = self._ref_now.reshape(-1, 6).take(index[0], axis=0).T  # (6, n)
-
-        # Reference points in the robot frame, entry for entry TrackingEnv._observation's:
-        # (forward, left) = (c dx + s dy, c dy - s dx), products summed in that order.
-        delta = ref_xy.transpose(2, 0, 1) - _rows(x, y)[:, None]  # (2, 1 + n_preview, n)
-        frame = delta * np.cos(theta)
-        frame += delta[::-1] * (np.sin(theta) * _PLUS_MINUS)
-        e_theta = ref_now[3] - theta
+        # (2, 1 + n_preview, n) positions and (6, n) samples (_reference_tables).
+        ref_xy = self._ref_xy.reshape(-1, 2).take(index, axis=0).transpose(2, 0, 1)
+        ref_now = self._ref_now.reshape(-1, 6).take(index[0], axis=0).T
         points = _columns(x, y)
         nearest = self._nearest(points, rows)
 
+        entries = observation.observation(
+            state,
+            (ref_now[0], ref_now[1], ref_now[3], ref_now[4], ref_now[5]),
+            zip(ref_xy[0, 1:], ref_xy[1, 1:], strict=True),
+            (self._action[sel, 0], self._action[sel, 1]),
+            list(self._ranges(points, theta, nearest, rows)),
+            xp=np,
+        )
         # Written straight into float32: the same rounding as the single env's np.array(...).
-        n_preview = len(self._lookahead) - 1
-        obs = np.empty((n, 10 + 2 * n_preview + len(self._sensor_angles)), dtype=np.float32)
-        columns = [frame[0, 0], frame[1, 0], np.sin(e_theta), np.cos(e_theta)]
-        columns += [ref_now[4], ref_now[5], v, omega, self._action[sel, 0], self._action[sel, 1]]
-        for j in range(n_preview):
-            columns += [frame[0, 1 + j], frame[1, 1 + j]]
-        columns += list(self._ranges(points, theta, nearest, rows))
-        for j, column in enumerate(columns):
+        obs = np.empty((len(x), len(entries)), dtype=np.float32)
+        for j, column in enumerate(entries):
             obs[:, j] = column
 
         clearance = nearest - self._robot.footprint_radius
         collided = clearance <= 0.0
-        distance = np.hypot(delta[0, 0], delta[1, 0])
-        info: dict[str, Any] = {
-            "pose": _columns(x, y, wrap_angle_batch(theta)),
-            "reference_pose": _columns(ref_now[0], ref_now[1], ref_now[2]),
-            "time": k * self._control_dt,
-            "torque": self._torque[sel].copy(),
-            "velocity": _columns(v, omega),
-            "collided": collided,
-            "clearance": clearance,
-            "tracking_error": distance,
-        }
-        return obs, info, (e_theta, distance, collided)
+        distance = np.hypot(ref_now[0] - x, ref_now[1] - y)
+        info = observation.info(
+            state,
+            (ref_now[0], ref_now[1]),
+            ref_now[2],
+            k * self._control_dt,
+            self._torque[sel].copy(),
+            collided,
+            clearance,
+            distance,
+            _columns,
+        )
+        return obs, info, (ref_now[3] - theta, distance, collided)
 
     def _row_edges(self, rows: IntArray | None) -> PaddedEdges:
         """The obstacle edges of the rows (every row's when None)."""
@@ -717,13 +716,11 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return np.where(has_obstacles, scaled, 1.0)
 
     def _episode_end(self, collided: BoolArray) -> tuple[BoolArray, BoolArray]:
-        x, y = self._current_state()[:2]
-        arena = self._arena
-        inside = (arena[0] <= x) & (x <= arena[1]) & (arena[2] <= y) & (y <= arena[3])
-        terminated = ~inside
-        if self._terminate_on_collision:
-            terminated |= collided
-        truncated = (self._k >= self._last) & ~terminated
+        """The single env's end (:func:`gym_cnc.observation.episode_end`), then the time limit."""
+        position = self._current_state()[:2]
+        terminated, truncated = observation.episode_end(
+            position, self._arena, collided, self._terminate_on_collision, self._k, self._last
+        )
         if self.max_episode_steps is not None:
             truncated |= self._k >= self.max_episode_steps
         return terminated, truncated
@@ -845,12 +842,8 @@ def _reference_tables(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
     """The reference as (K, 2) positions (x_r, y_r), looked up for the previews too, and (K, 6)
     samples (x_r, y_r, theta_r wrapped to [-pi, pi), theta_r, v_r, omega_r)."""
     ref = scenario.reference.as_array()
-    now = np.concatenate((ref[:, :2], wrap_angle_batch(ref[:, 2])[:, None], ref[:, 2:5]), axis=1)
+    now = np.concatenate((ref[:, :2], wrap_angle(ref[:, 2])[:, None], ref[:, 2:5]), axis=1)
     return np.ascontiguousarray(ref[:, :2]), now
-
-
-# (s, -s) for the robot-frame rotation in _evaluate: s * (dy, dx) * (1, -1) = (s dy, -(s dx)).
-_PLUS_MINUS = np.array([1.0, -1.0])[:, None, None]
 
 
 def _columns(*columns: FloatArray) -> FloatArray:
@@ -858,14 +851,6 @@ def _columns(*columns: FloatArray) -> FloatArray:
     out = np.empty((len(columns[0]), len(columns)))
     for j, column in enumerate(columns):
         out[:, j] = column
-    return out
-
-
-def _rows(*rows: FloatArray) -> FloatArray:
-    """The (n,) arrays as the rows of a new (len(rows), n) array."""
-    out = np.empty((len(rows), len(rows[0])))
-    for i, row in enumerate(rows):
-        out[i] = row
     return out
 
 

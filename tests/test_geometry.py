@@ -13,12 +13,10 @@ from gym_cnc.geometry import (
     padded_ray_distance,
     padded_signed_distance,
     rectangle,
+    robot_frame,
     segment_intersects_polygon,
-    signed_distance,
     signed_distance_batch,
-    to_robot_frame,
     wrap_angle,
-    wrap_angle_batch,
 )
 from gym_cnc.obstacles import ObstacleMap
 
@@ -51,10 +49,10 @@ def signed_area(poly: np.ndarray) -> float:
 )
 def test_wrap_angle_known_values(angle: float, expected: float) -> None:
     assert wrap_angle(angle) == pytest.approx(expected, abs=1e-12)
-    assert float(wrap_angle_batch(angle)) == pytest.approx(expected, abs=1e-12)
+    assert float(wrap_angle(np.array(angle))) == pytest.approx(expected, abs=1e-12)
 
 
-def test_wrap_angle_range_direction_and_batch_agreement() -> None:
+def test_wrap_angle_range_direction_and_float_array_agreement() -> None:
     rng = np.random.default_rng(0)
     angles = np.concatenate(
         [
@@ -63,34 +61,57 @@ def test_wrap_angle_range_direction_and_batch_agreement() -> None:
             [np.nextafter(math.pi, 0.0), 3 * math.pi, -3 * math.pi, 1e-300, -1e-300],
         ]
     )
-    batch = wrap_angle_batch(angles)
+    batch = wrap_angle(angles)
     assert batch.shape == angles.shape
     for a, b in zip(angles, batch, strict=True):
         w = wrap_angle(float(a))
+        assert type(w) is float
         assert -math.pi <= w < math.pi, a
         assert -math.pi <= b < math.pi, a
-        assert w == b
+        assert w == b  # the same bits for a float and an array element
+        assert wrap_angle(a) == w  # a numpy scalar too
         assert math.cos(w) == pytest.approx(math.cos(a), abs=1e-12)
         assert math.sin(w) == pytest.approx(math.sin(a), abs=1e-12)
         assert wrap_angle(w) == pytest.approx(w, abs=1e-15)
 
 
-def test_wrap_angle_batch_keeps_shape_and_nan() -> None:
-    out = wrap_angle_batch(np.array([[4.0, math.nan], [-4.0, 0.5]]))
+def test_wrap_angle_of_an_array_keeps_shape_and_nan() -> None:
+    out = wrap_angle(np.array([[4.0, math.nan], [-4.0, 0.5]]))
     assert out.shape == (2, 2)
     assert math.isnan(out[0, 1])
     assert out[1, 1] == 0.5
     assert math.isnan(wrap_angle(math.nan))
 
 
-def test_to_robot_frame() -> None:
-    assert to_robot_frame(1.0, 0.0, 0.0) == pytest.approx((1.0, 0.0))
+def frame(dx: float, dy: float, theta: float) -> tuple[float, float]:
+    return robot_frame(dx, dy, math.cos(theta), math.sin(theta))
+
+
+def test_robot_frame() -> None:
+    assert frame(1.0, 0.0, 0.0) == (1.0, 0.0)
     # Heading +y: a point ahead in the world's +y is straight forward; +x is to the right.
-    assert to_robot_frame(0.0, 2.0, math.pi / 2) == pytest.approx((2.0, 0.0), abs=1e-15)
-    assert to_robot_frame(1.0, 0.0, math.pi / 2) == pytest.approx((0.0, -1.0), abs=1e-15)
-    assert to_robot_frame(-1.0, 1.0, math.pi) == pytest.approx((1.0, -1.0), abs=1e-15)
-    fwd, left = to_robot_frame(0.3, -0.4, 1.234)
+    assert frame(0.0, 2.0, math.pi / 2) == pytest.approx((2.0, 0.0), abs=1e-15)
+    assert frame(1.0, 0.0, math.pi / 2) == pytest.approx((0.0, -1.0), abs=1e-15)
+    assert frame(-1.0, 1.0, math.pi) == pytest.approx((1.0, -1.0), abs=1e-15)
+    assert frame(1.0, 1.0, -math.pi / 4) == pytest.approx((0.0, math.sqrt(2.0)), abs=1e-15)
+    fwd, left = frame(0.3, -0.4, 1.234)
     assert math.hypot(fwd, left) == pytest.approx(0.5)
+    # Rotating back by +theta gives the world-frame vector.
+    c, s = math.cos(1.234), math.sin(1.234)
+    assert (c * fwd - s * left, s * fwd + c * left) == pytest.approx((0.3, -0.4), abs=1e-15)
+
+
+def test_robot_frame_broadcasts_with_the_bits_of_floats() -> None:
+    # The vector env rotates (points, rows) arrays by (rows,) headings; each element must be
+    # the single env's float result.
+    rng = np.random.default_rng(3)
+    dx, dy = rng.uniform(-2, 2, (2, 4, 5))
+    theta = rng.uniform(-4, 4, 5)
+    fwd, left = robot_frame(dx, dy, np.cos(theta), np.sin(theta))
+    assert fwd.shape == left.shape == (4, 5)
+    for i, j in np.ndindex(4, 5):
+        c, s = float(np.cos(theta[j])), float(np.sin(theta[j]))
+        assert (fwd[i, j], left[i, j]) == robot_frame(float(dx[i, j]), float(dy[i, j]), c, s)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -223,7 +244,12 @@ def test_edge_normals_are_outward_unit_vectors() -> None:
     ],
 )
 def test_signed_distance_known_values(point: tuple[float, float], expected: float) -> None:
-    assert signed_distance(*point, UNIT_SQUARE) == pytest.approx(expected, abs=1e-15)
+    # The three implementations: ObstacleMap.contains's, the single env's and the vector env's.
+    assert float(signed_distance_batch(point, UNIT_SQUARE)) == pytest.approx(expected, abs=1e-15)
+    assert ObstacleMap([UNIT_SQUARE]).signed_distance(*point) == pytest.approx(expected, abs=1e-15)
+    polys, mask = ObstacleMap([UNIT_SQUARE]).padded()
+    padded = padded_signed_distance(np.array([point]), polys[None], mask[None])
+    assert padded[0, 0] == pytest.approx(expected, abs=1e-15)
 
 
 def test_signed_distance_batch_shapes_and_agreement() -> None:
@@ -231,18 +257,24 @@ def test_signed_distance_batch_shapes_and_agreement() -> None:
     pts = rng.uniform(-1, 2, size=(3, 4, 2))
     d = signed_distance_batch(pts, UNIT_SQUARE)
     assert d.shape == (3, 4)
+    square = ObstacleMap([UNIT_SQUARE])
     for idx in np.ndindex(3, 4):
-        assert d[idx] == signed_distance(*pts[idx], UNIT_SQUARE)
+        assert d[idx] == pytest.approx(square.signed_distance(*pts[idx]), abs=1e-15)
+        assert d[idx] == signed_distance_batch(pts[idx], UNIT_SQUARE)  # alone as in a batch
     inside = np.all((pts > 0) & (pts < 1), axis=-1)
     np.testing.assert_array_equal(d < 0, inside)
+    np.testing.assert_array_equal(square.contains(pts), inside)
 
 
 def test_signed_distance_to_a_triangle_outside_a_vertex_and_an_edge() -> None:
     tri = as_convex_polygon([[0, 0], [4, 0], [0, 3]])
-    # Beyond the hypotenuse, whose outward normal is (3, 4) / 5 through (4, 0).
-    assert signed_distance(4.0 + 0.6, 0.8, tri) == pytest.approx(1.0)
-    assert signed_distance(5.0, -1.0, tri) == pytest.approx(math.sqrt(2))
-    assert signed_distance(1.0, 1.0, tri) == pytest.approx(-1.0)
+    # Beyond the hypotenuse, whose outward normal is (3, 4) / 5 through (4, 0); beyond the
+    # vertex (4, 0); inside, 1 m from the two legs.
+    points = [(4.0 + 0.6, 0.8), (5.0, -1.0), (1.0, 1.0)]
+    expected = [1.0, math.sqrt(2), -1.0]
+    np.testing.assert_allclose(signed_distance_batch(points, tri), expected)
+    triangle = ObstacleMap([tri])
+    assert [triangle.signed_distance(*p) for p in points] == pytest.approx(expected)
 
 
 # ---------------------------------------------------------------------------------------------

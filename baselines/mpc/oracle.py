@@ -49,6 +49,7 @@ from baselines.cognitive.policy import _TaskPolicy
 from baselines.mpc import model
 from baselines.mpc.nmpc import SUCCESS, ipopt_options
 from gym_cnc import dynamics
+from gym_cnc.geometry import wrap_angle
 from gym_cnc.scenario import Scenario
 
 # Solvers by everything the expression graph fixes (see OraclePolicy._key); per process.
@@ -210,7 +211,7 @@ class OraclePolicy(_TaskPolicy):
         steps = ref.num_samples - 1
         d = scenario.disturbance
         err0 = np.array(ref.pose(0)) - np.array(scenario.initial_pose)
-        err0[2] = (err0[2] + np.pi) % (2.0 * np.pi) - np.pi
+        err0[2] = wrap_angle(err0[2])  # only its square is used: -pi or +pi alike
         poses = np.stack([ref.x[1:], ref.y[1:], ref.theta[1:]], axis=1).ravel()
         params = np.concatenate(
             [scenario.initial_pose, poses, d.amplitude, [d.phase, float(np.sum(err0**2))]]
