@@ -295,7 +295,8 @@ def test_env_kwargs_reach_the_training_copies_only(tmp_path: Path) -> None:
     shipped = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")
     assert shipped["env_kwargs"] == {"action_mode": "velocity", "terminate_on_collision": False}
     assert load_hyperparams("sac", "gym_cnc/Square-v0")["env_kwargs"] == {"action_mode": "velocity"}
-    assert "env_kwargs" not in load_hyperparams("td3", "gym_cnc/Square-v0")
+    td3 = load_hyperparams("td3", "gym_cnc/Square-v0")
+    assert td3["env_kwargs"] == {"action_mode": "velocity"}
 
 
 def test_evaluate_a_run_directory(tmp_path: Path) -> None:
