@@ -171,7 +171,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
       the robot leaves the arena (the reference's bounding box grown by ``arena_margin``).
     * ``truncated``: the last reference sample is reached (K - 1 steps: 100 for the paper's
       lemniscate, 64 for its square). Stepping on from there raises ``RuntimeError``: call
-      ``reset()``.
+      ``reset()``. So does stepping an env built directly (not by ``gym.make``, whose
+      ``OrderEnforcing`` raises ``ResetNeeded``) before its first ``reset()``.
 
     ## Info (on reset and on every step)
 
@@ -317,6 +318,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         self._check_servo()
         self._reset_state()
+        self._needs_reset = True  # until the first reset(): step() refuses to run
 
     # -- the episode's task ----------------------------------------------------------------
 
@@ -448,6 +450,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         if scenario is not self.scenario:
             self._set_scenario(scenario)
         self._reset_state()
+        self._needs_reset = False
         clearance = self._clearance()
         info = self._info(clearance, clearance <= 0.0)
         if self.render_mode == "human":
@@ -457,6 +460,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("step() before the first reset(): call reset() before step()")
         if self._k >= self._last:
             raise RuntimeError(
                 f"the episode has ended: step {self._k} reached the reference's last sample "

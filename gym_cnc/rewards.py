@@ -24,6 +24,8 @@ import math
 from types import ModuleType
 from typing import Any
 
+from gym_cnc.validation import real_number
+
 REWARD_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness", "collision")
 
 
@@ -39,6 +41,10 @@ class RewardWeights:
         effort: w_e, weight of the torque-effort penalty.
         smoothness: w_s, weight of the torque-change penalty.
         collision: w_c, penalty for a step in collision.
+
+    Each must be a finite real number >= 0 (the scales > 0): a bool or a string is refused
+    with ``ValueError`` naming the field, as every number of the package is
+    (``gym_cnc.validation.real_number``).
     """
 
     position: float = 1.0
@@ -51,11 +57,8 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(
-                    f"RewardWeights.{field.name} must be a finite number >= 0, got {value!r}"
-                )
+            # A bool is not a weight (True is not 1.0), nor a string that spells a number.
+            real_number(f"RewardWeights.{field.name}", getattr(self, field.name), ">= 0")
         for scale in ("position_scale", "heading_scale"):
             if getattr(self, scale) == 0:
                 raise ValueError(f"RewardWeights.{scale} must be > 0, got 0")

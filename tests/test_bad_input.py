@@ -19,6 +19,7 @@ import gym_cnc
 from gym_cnc.env import MAX_OBSERVATION_BOUND, TrackingEnv
 from gym_cnc.obstacles import MAX_OBSTACLES, ObstacleMap
 from gym_cnc.random_env import RandomTrackingEnv
+from gym_cnc.rewards import RewardWeights
 from gym_cnc.scenario import MAX_SCENARIO_FILE_BYTES, load_scenario_file
 from gym_cnc.trajectories import MAX_EPISODE_STEPS
 from gym_cnc.vector import TrackingVectorEnv
@@ -296,6 +297,32 @@ def test_stepping_before_reset_is_refused_by_gym_make() -> None:
     env = gym.make("gym_cnc/Lemniscate-v0")
     with pytest.raises(gym.error.ResetNeeded, match="reset"):
         env.step(np.zeros(2, dtype=np.float32))
+
+
+@pytest.mark.parametrize("env_class", [TrackingEnv, RandomTrackingEnv])
+def test_stepping_a_bare_env_before_reset_says_to_reset(env_class: type[TrackingEnv]) -> None:
+    # Without gym.make's OrderEnforcing it stepped from the initial pose, with a step index
+    # and an episode that reset() had never started (issue #12).
+    env = env_class()
+    with pytest.raises(RuntimeError, match=r"before the first reset\(\): call reset\(\)"):
+        env.step(np.zeros(2, dtype=np.float32))
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(2, dtype=np.float32))
+    assert info["time"] == env.scenario.control_dt
+    env.reset(seed=1)  # and later resets keep it steppable
+    env.step(np.zeros(2, dtype=np.float32))
+
+
+@pytest.mark.parametrize("field", list(RewardWeights.__dataclass_fields__))
+@pytest.mark.parametrize("flag", [True, False, np.True_])
+def test_a_bool_reward_weight_is_refused(field: str, flag: Any) -> None:
+    # True was read as the weight 1.0 and False as 0, unlike every other number of the
+    # package (gym_cnc.validation).
+    with pytest.raises(ValueError, match=rf"RewardWeights\.{field} must be a finite number"):
+        RewardWeights(**{field: flag})
+    with pytest.raises(ValueError, match=rf"reward_weights\.{field}"):
+        TrackingEnv(reward_weights={field: flag})
+    assert getattr(RewardWeights(**{field: 1}), field) == 1  # an int is still a number
 
 
 @pytest.mark.parametrize(
