@@ -175,6 +175,8 @@ def build_parser(
         kwargs = _argument(field.name, hints[field.name], default, docs.get(field.name, ""))
         extra = dict(field.metadata.get("cli", {}))
         flag = extra.pop("flag", "--" + field.name.replace("_", "-"))
+        if "choices" in extra:
+            kwargs.pop("metavar", None)  # argparse shows the choices instead
         kwargs.update(extra)
         parser.add_argument(flag, **kwargs)
     return parser

@@ -107,6 +107,10 @@ def test_an_option_without_a_default_or_a_form_is_refused() -> None:
 COMMANDS = [
     ("baselines.compare", "Args"),
     ("baselines.evaluate", "Args"),
+    ("baselines.rl.training", "Args"),
+    ("baselines.rl.sweep", "Args"),
+    ("baselines.rl.zoo", "Args"),
+    ("baselines.rl.curves", "Args"),
     ("benchmarks.bench_controller", "Options"),
     ("benchmarks.bench_train", "Args"),
 ]

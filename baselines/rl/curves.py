@@ -21,8 +21,8 @@ and the ``train.py`` command that reproduces it. ``--readme FILE`` writes that t
 
 from __future__ import annotations
 
-import argparse
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -30,6 +30,7 @@ from pathlib import Path
 from baselines import files
 from baselines.rl.hyperparams import ALGOS
 from baselines.rl.policy import MODELS_DIR, SEED_PREFIX, rank_seeds
+from gym_cnc import cli
 
 COLOURS = {"ppo": "tab:blue", "sac": "tab:orange", "td3": "tab:green"}
 
@@ -215,14 +216,23 @@ def write_readme_table(readme: Path, lines: list[str]) -> None:
     files.replace_block(readme, MODELS_BEGIN, MODELS_END, lines)
 
 
+@dataclasses.dataclass
+class Args:
+    """Command-line arguments of ``python -m baselines.rl.curves``."""
+
+    out: str = "docs/figures/learning_curves.png"
+    """PNG file for the learning curves of the shipped models"""
+    models_dir: str = str(MODELS_DIR)
+    """the shipped models' folder, baselines/models/<algo>/<EnvName>/seed<k>/"""
+    table: bool = False
+    """also print the models' table (Markdown)"""
+    readme: str | None = dataclasses.field(default=None, metadata={"cli": {"metavar": "FILE"}})
+    """write the models' table into this Markdown file (between its markers)"""
+
+
 def main(argv: list[str] | None = None) -> None:
     """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", default="docs/figures/learning_curves.png")
-    parser.add_argument("--models-dir", default=str(MODELS_DIR))
-    parser.add_argument("--table", action="store_true", help="also print the models' table")
-    parser.add_argument("--readme", metavar="FILE", help="write the models' table into FILE")
-    args = parser.parse_args(argv)
+    args = cli.parse(Args, argv, prog="python -m baselines.rl.curves")
     if args.table:
         print("\n".join(models_table(Path(args.models_dir))))
     if args.readme:

@@ -46,7 +46,6 @@ process, so that on a cluster the models go into the checkout that started the s
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import dataclasses
@@ -70,6 +69,7 @@ from baselines.rl import rundir, training
 from baselines.rl.callbacks import eval_score
 from baselines.rl.hyperparams import ALGOS, load_hyperparams
 from baselines.rl.policy import METADATA_FILE, env_name, read_metadata
+from gym_cnc.cli import parse as parse_options
 
 BACKENDS: tuple[str, ...] = ("local", "ray")
 SWEEP_FILE = "sweep.csv"
@@ -104,7 +104,7 @@ class Args:
     """Environment steps of every run; each hyperparameter file's if None."""
     runs_dir: str = "runs"
     """Root of the run directories, <runs-dir>/<algo>/<EnvName>/seed<k>/, and of sweep.csv."""
-    backend: str = "local"
+    backend: str = dataclasses.field(default="local", metadata={"cli": {"choices": list(BACKENDS)}})
     """local: a process pool on this machine; ray: Ray tasks."""
     address: str | None = None
     """Ray: the address of the cluster to join; a local Ray is started if None."""
@@ -121,26 +121,13 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return parse_options(
+        Args,
+        argv,
         prog="python -m baselines.rl.sweep",
         description="Train every (algorithm, env, seed) run of a grid, resumably.",
     )
-    parser.add_argument("--algos", nargs="+", default=list(Args.algos), help="algorithms")
-    parser.add_argument("--envs", nargs="+", default=list(Args.envs), help="environment ids")
-    parser.add_argument("--seeds", nargs="+", type=int, default=list(Args.seeds), help="seeds")
-    parser.add_argument("--timesteps", type=int, default=None, help="environment steps per run")
-    parser.add_argument("--runs-dir", default=Args.runs_dir, help="root of the run directories")
-    parser.add_argument("--backend", choices=BACKENDS, default=Args.backend, help="where to run")
-    parser.add_argument("--address", default=None, help="Ray cluster to join (--backend ray)")
-    parser.add_argument("--workers", type=int, default=None, help="runs at once")
-    parser.add_argument("--hyperparams-dir", default=None, help="folder of <algo>.yaml files")
-    parser.add_argument("--ship", action="store_true", help="copy into baselines/models/")
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no bar")
-    ns = parser.parse_args(argv)
-    for name in ("algos", "envs", "seeds"):
-        setattr(ns, name, tuple(getattr(ns, name)))
-    return Args(**vars(ns))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -30,7 +30,6 @@ every random draw comes from the seeded algorithm and environments.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import shutil
@@ -69,6 +68,7 @@ from baselines.rl.rundir import (
     versions,
 )
 from baselines.rl.warmstart import warm_start
+from gym_cnc import cli
 from gym_cnc.registration import ENV_IDS
 
 VEC_ENVS: tuple[str, ...] = ("dummy", "numpy")  # the vec_env run key
@@ -88,7 +88,7 @@ _RUN_DEFAULTS: dict[str, Any] = {
 class Args:
     """Command-line arguments of ``train.py``."""
 
-    algo: str = "ppo"
+    algo: str = dataclasses.field(default="ppo", metadata={"cli": {"choices": list(ALGOS)}})
     """Algorithm: ppo, sac or td3."""
     env: str = "gym_cnc/Lemniscate-v0"
     """Registered environment id."""
@@ -115,22 +115,10 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
-        prog="train.py", description="Train an SB3 baseline on a gym-cnc environment."
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(
+        Args, argv, prog="train.py", description="Train an SB3 baseline on a gym-cnc environment."
     )
-    parser.add_argument("--algo", choices=ALGOS, default="ppo", help="algorithm")
-    parser.add_argument("--env", default=Args.env, help="registered environment id")
-    parser.add_argument("--timesteps", type=int, default=None, help="total environment steps")
-    parser.add_argument("--seed", type=int, default=0, help="random seed")
-    parser.add_argument("--n-envs", type=int, default=None, help="environment copies")
-    parser.add_argument("--hyperparams", default=None, help="hyperparameter YAML file")
-    parser.add_argument("--run-dir", default=None, help="output directory")
-    parser.add_argument("--resume", default=None, help="checkpoint folder to resume from")
-    parser.add_argument("--ship", action="store_true", help="copy into baselines/models/")
-    parser.add_argument("--overwrite", action="store_true", help="replace a train.py run")
-    parser.add_argument("--no-progress", dest="progress", action="store_false")
-    return Args(**vars(parser.parse_args(argv)))
 
 
 def _check_args(args: Args) -> None:

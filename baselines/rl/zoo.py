@@ -30,7 +30,6 @@ what this module writes and that their settings build the same SB3 models as our
 
 from __future__ import annotations
 
-import argparse
 import ast
 import dataclasses
 import json
@@ -43,6 +42,7 @@ from baselines.rl.hyperparams import ALGOS, HYPERPARAMS_DIR, load_hyperparams
 # What train.py uses where a file sets nothing: the same defaults, not a copy of them.
 from baselines.rl.training import _RUN_DEFAULTS
 from baselines.rl.vec_env import NORMALIZE_KWARGS
+from gym_cnc import cli
 from gym_cnc.registration import ENV_IDS
 
 ZOO_DIR = HYPERPARAMS_DIR / "zoo"
@@ -213,13 +213,13 @@ class Args:
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(
+        Args,
+        argv,
         prog="python -m baselines.rl.zoo",
         description="Write our hyperparameters in RL Baselines3 Zoo's format.",
     )
-    parser.add_argument("--out", default=Args.out, help="output directory")
-    return Args(**vars(parser.parse_args(argv)))
 
 
 def main(args: Args) -> list[Path]:
