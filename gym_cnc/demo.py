@@ -30,7 +30,7 @@ import numpy as np
 
 import gym_cnc  # noqa: F401  (registers the environment ids)
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
-from gym_cnc.geometry import wrap_angle
+from gym_cnc.geometry import robot_frame, wrap_angle
 from gym_cnc.tracking import backstepping_command
 from gym_cnc.trajectories import Reference
 
@@ -120,7 +120,7 @@ def _tracking_action(
     k = min(k, reference.num_samples - 1)
     dx, dy = float(reference.x[k]) - x, float(reference.y[k]) - y
     cos, sin = math.cos(theta), math.sin(theta)
-    e_x, e_y = cos * dx + sin * dy, -sin * dx + cos * dy
+    e_x, e_y = robot_frame(dx, dy, cos, sin)
     e_theta = wrap_angle(float(reference.theta[k]) - theta)
     v_ref, omega_ref = float(reference.v[k]), float(reference.omega[k])
     v_c, omega_c = backstepping_command(
@@ -207,7 +207,7 @@ def main(args: Args) -> dict[str, Any]:
     pose_array = np.array(poses)
     ref_array = np.array(references)
     diff = ref_array[1:] - pose_array[1:]
-    diff[:, 2] = [wrap_angle(float(d)) for d in diff[:, 2]]
+    diff[:, 2] = wrap_angle(diff[:, 2])
     mse = tuple(float(m) for m in np.mean(diff**2, axis=0))
     rms = float(np.sqrt(np.mean(np.square(errors))))
     summary: dict[str, Any] = {

@@ -57,6 +57,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gym_cnc.geometry import robot_frame, wrap_angle
+
 FloatArray = NDArray[np.float64]
 Activation = Literal["tanh", "sigmoid"]
 
@@ -225,8 +227,8 @@ def robot_frame_increment(pose: ArrayLike, next_pose: ArrayLike) -> FloatArray:
     q1 = np.asarray(next_pose, dtype=np.float64)
     dx, dy = q1[..., 0] - q[..., 0], q1[..., 1] - q[..., 1]
     c, s = np.cos(q[..., 2]), np.sin(q[..., 2])
-    dth = np.mod(q1[..., 2] - q[..., 2] + np.pi, 2.0 * np.pi) - np.pi
-    return np.stack([c * dx + s * dy, -s * dx + c * dy, dth], axis=-1)
+    dth = wrap_angle(q1[..., 2] - q[..., 2])
+    return np.stack([*robot_frame(dx, dy, c, s), dth], axis=-1)
 
 
 def compose_pose(pose: ArrayLike, increment: ArrayLike) -> FloatArray:

@@ -35,6 +35,7 @@ from baselines.cognitive.identifier import (
     normalise_targets,
     robot_frame_increment,
 )
+from gym_cnc.geometry import wrap_angle
 
 
 def bptt_gradient(
@@ -105,7 +106,7 @@ def sequence_loss(
     pred, _ = forward_sequence(params, inputs, context)
     target = np.asarray(next_poses, dtype=np.float64)
     err = target - pred
-    err[..., 2] = np.mod(err[..., 2] + np.pi, 2.0 * np.pi) - np.pi
+    err[..., 2] = wrap_angle(err[..., 2])
     flat = err.reshape(-1, N_OUTPUTS)
     x = np.asarray(inputs, dtype=np.float64)
     inc_err = robot_frame_increment(x[..., 2:5], target) - robot_frame_increment(x[..., 2:5], pred)

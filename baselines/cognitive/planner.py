@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baselines.cognitive.obstacle_model import ObstacleNet, build_nets
 from baselines.cognitive.pso import CostFn, PSOParams, minimize
-from gym_cnc.geometry import FloatArray
+from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.trajectories import Reference
 
 # The obstacle margin [m]: the robot's footprint radius (RobotParams.footprint_radius) plus a
@@ -332,8 +332,7 @@ def detour_cost(
         value = np.sum(np.hypot(step[..., 0], step[..., 1]), axis=1)
         if smoothness > 0.0:
             steps = np.diff(full, axis=1)
-            turn = np.arctan2(steps[..., 1], steps[..., 0]) - psi0
-            turn = (turn + math.pi) % (2.0 * math.pi) - math.pi
+            turn = wrap_angle(np.arctan2(steps[..., 1], steps[..., 0]) - psi0)
             value = value + smoothness * np.sum(turn**2, axis=1)
         # eq. 32 on the via-points, eq. 33 on every segment, eq. 34: both must hold.
         inside, hit = _path_hits(path, nets)
