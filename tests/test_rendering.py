@@ -351,8 +351,7 @@ def test_robot_and_obstacle_are_drawn_where_they_are_in_their_colours() -> None:
     np.testing.assert_allclose(
         _pixel(renderer, frame, *disc_side(info["pose"])), _rgb(figures.ROBOT_FACE), atol=2
     )
-    obstacle = env.task.obstacles[0]
-    centre = np.asarray(obstacle.center, dtype=float)
+    centre = env.task.obstacles.polygons[0].mean(axis=0)  # inside: the polygon is convex
     np.testing.assert_allclose(
         _pixel(renderer, frame, *centre), _rgb(figures.OBSTACLE_FACE), atol=2
     )
