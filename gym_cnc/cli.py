@@ -12,9 +12,13 @@ field type                command line
 ``int``, ``float``,       ``--flag VALUE``, converted; ``X | None`` is optional (default
 ``str``, ``X | None``     None)
 ``tuple[X, ...]``         ``--flag A B …``; names (``tuple[str, ...]``) may also be given
-                          comma-separated (``--flag a,b c``)
+                          comma-separated (``--flag a,b c``), truth values
+                          (``tuple[bool, ...]``) are written ``on`` / ``off``
 ``Literal[...]``          ``--flag VALUE``, one of the literals
 ========================  ===================================================================
+
+An optional field (``X | None``) whose default is not None also gets ``--no-flag``, which sets
+it to None (e.g. ``--no-doc``: write no Markdown block).
 
 The field's docstring is its ``--help`` text, with the default appended. A field's
 ``metadata={"cli": {...}}`` passes extra keyword arguments to ``add_argument`` (``metavar``,
@@ -97,8 +101,18 @@ def _argument(name: str, hint: Any, default: Any, help_text: str) -> dict[str, A
     if origin is tuple:
         item = typing.get_args(inner)[0]
         kwargs["nargs"] = "+"
+        if typing.get_origin(item) is typing.Literal:
+            kwargs["choices"] = list(typing.get_args(item))
+            kwargs["type"] = type(kwargs["choices"][0])
+            kwargs["action"] = _TupleAction
+            return kwargs
         if item is str:
             kwargs["action"] = _NamesAction
+        elif item is bool:
+            kwargs["type"] = _on_off
+            kwargs["action"] = _TupleAction
+            kwargs["metavar"] = "{on,off}"
+            return kwargs
         else:
             kwargs["type"] = item
             kwargs["action"] = _TupleAction
@@ -113,8 +127,17 @@ def _argument(name: str, hint: Any, default: Any, help_text: str) -> dict[str, A
 
 def _shown(default: Any) -> str:
     if isinstance(default, tuple):
-        return " ".join(str(d) for d in default)
+        return " ".join(_shown(d) for d in default)
+    if isinstance(default, bool):
+        return "on" if default else "off"
     return str(default)
+
+
+def _on_off(text: str) -> bool:
+    """``on`` / ``off``: one item of a ``tuple[bool, ...]`` option."""
+    if text not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
+    return text == "on"
 
 
 class _TupleAction(argparse.Action):
@@ -179,6 +202,14 @@ def build_parser(
             kwargs.pop("metavar", None)  # argparse shows the choices instead
         kwargs.update(extra)
         parser.add_argument(flag, **kwargs)
+        if _optional(hints[field.name])[1] and default is not None:
+            parser.add_argument(
+                "--no-" + flag[2:],
+                dest=field.name,
+                action="store_const",
+                const=None,
+                help=f"none (instead of {flag} {_shown(default)})",
+            )
     return parser
 
 

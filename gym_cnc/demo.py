@@ -15,20 +15,17 @@ environment working; it is not one of the benchmark's controllers.
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import inspect
-import itertools
 import math
 import sys
-import textwrap
 from collections.abc import Sequence
-from typing import Any, get_type_hints
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import gym_cnc  # noqa: F401  (registers the environment ids)
+from gym_cnc import cli
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
 from gym_cnc.geometry import robot_frame, wrap_angle
 from gym_cnc.tracking import backstepping_command
@@ -261,58 +258,14 @@ def main(args: Args) -> dict[str, Any]:
 # -- command line --------------------------------------------------------------------------
 
 
-def _field_docs(cls: type) -> dict[str, str]:
-    """The docstring under each field of a dataclass, read from its source."""
-    try:
-        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    except (OSError, TypeError, SyntaxError):  # no source (frozen app): no help texts
-        return {}
-    body = tree.body[0].body  # type: ignore[attr-defined]
-    docs = {}
-    for node, after in itertools.pairwise(body):
-        if (
-            isinstance(node, ast.AnnAssign)
-            and isinstance(node.target, ast.Name)
-            and isinstance(after, ast.Expr)
-            and isinstance(after.value, ast.Constant)
-            and isinstance(after.value.value, str)
-        ):
-            docs[node.target.id] = " ".join(after.value.value.split())
-    return docs
-
-
 def parse_args(argv: Sequence[str] | None = None) -> Args:
     """Parse the command line into :class:`Args` (``--help`` shows each field's docstring).
 
     Invalid values end the program with argparse's usage message (exit status 2).
     """
-    import argparse
-
-    parser = argparse.ArgumentParser(
-        prog="python -m gym_cnc.demo",
-        description=(__doc__ or "").split("\n", 1)[0],
+    return cli.parse(
+        Args, argv, prog="python -m gym_cnc.demo", description=(__doc__ or "").split("\n", 1)[0]
     )
-    docs = _field_docs(Args)
-    hints = get_type_hints(Args)
-    for field in dataclasses.fields(Args):
-        flag = "--" + field.name.replace("_", "-")
-        hint = hints[field.name]
-        help_text = docs.get(field.name, "")
-        if field.default is not None:
-            help_text += f" (default: {field.default})"
-        if hint is bool:
-            parser.add_argument(
-                flag, action=argparse.BooleanOptionalAction, default=field.default, help=help_text
-            )
-            continue
-        kind = int if hint in (int, int | None) else str
-        parser.add_argument(
-            flag, type=kind, default=field.default, help=help_text, metavar=field.name.upper()
-        )
-    try:
-        return Args(**vars(parser.parse_args(argv)))
-    except ValueError as error:
-        parser.error(str(error))
 
 
 if __name__ == "__main__":

@@ -33,6 +33,12 @@ class Options:
         default=None, metadata={"cli": {"metavar": "FILE", "flag": "--out"}}
     )
     """where to write"""
+    doc: str | None = "notes.md"
+    """a file to update, or none"""
+    grid: tuple[Literal["p", "q"], ...] = ("p",)
+    """a grid of modes"""
+    switches: tuple[bool, ...] = (True, False)
+    """a grid of switches"""
 
     def __post_init__(self) -> None:
         if self.count < 0:
@@ -54,6 +60,9 @@ def test_every_field_type_converts() -> None:
     )  # fmt: skip
     assert got == Options("b", 7, 0.5, True, ("p", "q", "r"), (4, 5, 6), "y", "f.txt")
     assert _parse("--fast", "--no-fast").fast is False
+    assert _parse("--no-doc").doc is None and _parse("--doc", "x.md").doc == "x.md"
+    assert _parse("--grid", "q", "p").grid == ("q", "p")
+    assert _parse("--switches", "off").switches == (False,)
 
 
 @pytest.mark.parametrize(
@@ -63,6 +72,9 @@ def test_every_field_type_converts() -> None:
         (["--mode", "z"], "invalid choice"),
         (["--count", "-1"], "count must be >= 0, got -1"),  # the dataclass's own validation
         (["--path", "f"], "unrecognized arguments"),  # renamed to --out
+        (["--grid", "r"], "invalid choice"),
+        (["--switches", "yes"], "expected on or off, got 'yes'"),
+        (["--no-path"], "unrecognized arguments"),  # its default is None already
     ],
 )
 def test_a_bad_value_is_a_usage_error_naming_it(
@@ -82,6 +94,7 @@ def test_help_shows_each_docstring_and_the_default(capsys: pytest.CaptureFixture
     assert "the parser every command builds" in text
     assert "how many (default: 3)" in text
     assert "some sizes (default: 1 2)" in text
+    assert "a grid of switches (default: on off)" in text
     assert "a scale; none by default" in text and "(default: None)" not in text
     assert "--out FILE" in text
 
@@ -111,6 +124,9 @@ COMMANDS = [
     ("baselines.rl.sweep", "Args"),
     ("baselines.rl.zoo", "Args"),
     ("baselines.rl.curves", "Args"),
+    ("baselines.cognitive.tune", "Args"),
+    ("baselines.cognitive.train_identifier", "Args"),
+    ("gym_cnc.demo", "Args"),
     ("benchmarks.bench_controller", "Options"),
     ("benchmarks.bench_train", "Args"),
 ]

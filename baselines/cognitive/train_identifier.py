@@ -44,7 +44,6 @@ if __name__ == "__main__":
     # differ by ~1e-10); one thread is also the fastest for these small matrices.
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
-import argparse
 import dataclasses
 import math
 import sys
@@ -59,7 +58,7 @@ from baselines.cognitive import identifier as idf
 from baselines.cognitive import identifier_io as weights
 from baselines.cognitive import identifier_learning as learning
 from baselines.cognitive.identifier import ElmanParams, FloatArray
-from gym_cnc import dynamics
+from gym_cnc import cli, dynamics
 from gym_cnc.trajectories import lemniscate
 
 
@@ -84,28 +83,32 @@ class Excitation:
 
 @dataclasses.dataclass
 class Args:
-    """Command-line arguments (one ``help`` per field)."""
+    """Command-line arguments."""
 
-    seed: int = dataclasses.field(default=0, metadata={"help": "random seed (data and weights)"})
-    epochs: int = dataclasses.field(default=300, metadata={"help": "optimiser epochs"})
-    out: str = dataclasses.field(
-        default="identifier.npz",
-        metadata={
-            "help": "weights file to write (.npz); the shipped one is "
-            "baselines/cognitive/data/identifier.npz"
-        },
-    )
-    hidden_size: int = dataclasses.field(default=8, metadata={"help": "H, hidden/context units"})
-    alpha: float = dataclasses.field(default=0.5, metadata={"help": "context self-connection"})
-    activation: str = dataclasses.field(default="tanh", metadata={"help": "tanh or sigmoid"})
-    patterns: int = dataclasses.field(default=125, metadata={"help": "patterns per PRBS record"})
-    sequences: int = dataclasses.field(default=8, metadata={"help": "PRBS records for training"})
-    optimizer: str = dataclasses.field(default="lm", metadata={"help": "lm or gd"})
-    learning_rate: float = dataclasses.field(
-        default=0.1, metadata={"help": "gd: step size; lm: initial damping"}
-    )
-    control_dt: float = dataclasses.field(default=0.5, metadata={"help": "Ts [s]"})
-    progress: bool = dataclasses.field(default=True, metadata={"help": "show a progress bar"})
+    seed: int = 0
+    """random seed (data and weights)"""
+    epochs: int = 300
+    """optimiser epochs"""
+    out: str = "identifier.npz"
+    """weights file to write (.npz); the shipped one is baselines/cognitive/data/identifier.npz"""
+    hidden_size: int = 8
+    """H, hidden/context units"""
+    alpha: float = 0.5
+    """context self-connection"""
+    activation: Literal["tanh", "sigmoid"] = "tanh"
+    """the hidden units' activation"""
+    patterns: int = 125
+    """patterns per PRBS record"""
+    sequences: int = 8
+    """PRBS records for training"""
+    optimizer: Literal["lm", "gd"] = "lm"
+    """lm (Levenberg-Marquardt) or gd (gradient descent)"""
+    learning_rate: float = 0.1
+    """gd: step size; lm: initial damping"""
+    control_dt: float = 0.5
+    """Ts [s]"""
+    progress: bool = True
+    """show a progress bar"""
 
 
 def prbs_dataset(
@@ -350,7 +353,7 @@ def main(args: Args) -> dict[str, Any]:
         args.hidden_size,
         init_rng,
         alpha=args.alpha,
-        activation=args.activation,  # type: ignore[arg-type]
+        activation=args.activation,
         normalisation=idf.fit_normalisation(inputs, next_poses),
     )
     start = time.perf_counter()
@@ -359,7 +362,7 @@ def main(args: Args) -> dict[str, Any]:
         inputs,
         next_poses,
         args.epochs,
-        args.optimizer,  # type: ignore[arg-type]
+        args.optimizer,
         args.learning_rate,
         args.progress,
     )
@@ -392,21 +395,8 @@ def main(args: Args) -> dict[str, Any]:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> Args:
-    """Build :class:`Args` from the command line."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    for field in dataclasses.fields(Args):
-        flag = "--" + field.name.replace("_", "-")
-        if field.type in ("bool", bool):
-            parser.add_argument(
-                flag,
-                action=argparse.BooleanOptionalAction,
-                default=field.default,
-                help=field.metadata["help"],
-            )
-        else:
-            kind = {"int": int, "float": float, "str": str}[str(field.type)]
-            parser.add_argument(flag, type=kind, default=field.default, help=field.metadata["help"])
-    return Args(**vars(parser.parse_args(argv)))
+    """Build :class:`Args` from the command line (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(Args, argv, prog="python -m baselines.cognitive.train_identifier")
 
 
 if __name__ == "__main__":

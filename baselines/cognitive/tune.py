@@ -41,7 +41,6 @@ Examples::
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import dataclasses
 import itertools
@@ -59,10 +58,11 @@ from typing import Any, NamedTuple
 from tqdm import tqdm
 
 from baselines import files
-from baselines.cognitive.feedback import PLACEMENTS, GainDesign, Placement
+from baselines.cognitive.feedback import GainDesign, Placement
 from baselines.cognitive.planner import PlannerParams
 from baselines.cognitive.policy import CognitivePolicy
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, select_scenarios
+from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 
 DEFAULT_OUT = "baselines/cognitive/data/tuning.json"
@@ -377,7 +377,7 @@ class Args:
     placement: tuple[Placement, ...] = ("derived", "exact")
     """Grid of ``GainDesign.placement``."""
     lateral_damping: tuple[bool, ...] = (True, False)
-    """Grid of ``GainDesign.lateral_damping``."""
+    """Grid of ``GainDesign.lateral_damping`` (on, off)."""
     natural_frequency: tuple[float, ...] = (0.6, 0.8, 1.0)
     """Grid of the pole placement's omega_n [rad/s]."""
     k_y_max: tuple[float, ...] = (30.0, 60.0, 120.0)
@@ -391,7 +391,7 @@ class Args:
     out: str = DEFAULT_OUT
     """The JSON file written."""
     doc: str | None = DEFAULT_DOC
-    """Markdown file whose block between the tune markers is rewritten; None for none."""
+    """Markdown file whose block between the tune markers is rewritten (--no-doc: none)."""
     progress: bool = True
     """Show a progress bar."""
 
@@ -401,66 +401,8 @@ RESULT_FIELDS = ("scenarios", "episodes", *TUNED, "rounds")
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    parser = argparse.ArgumentParser(
-        prog=PROG,
-        description=(__doc__ or "").split("\n\n")[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    default = Args()
-    parser.add_argument(
-        "--scenarios", nargs="+", default=list(default.scenarios), help="dev scenarios (or: dev)"
-    )
-    parser.add_argument(
-        "--episodes", type=int, default=default.episodes, help="first seeds of each scenario"
-    )
-    grids = {
-        "inflate": "PlannerParams.inflate values [m]",
-        "extend": "PlannerParams.extend values [samples]",
-        "smoothness": "PlannerParams.smoothness values [m/rad²]",
-        "placement": f"GainDesign.placement values ({', '.join(PLACEMENTS)})",
-        "lateral_damping": "GainDesign.lateral_damping values (on, off)",
-        "natural_frequency": "pole placement omega_n values [rad/s]",
-        "k_y_max": "k_y cap values",
-    }
-    types: dict[str, Callable[[str], Any]] = {
-        "extend": int,
-        "placement": str,
-        "lateral_damping": _on_off,
-    }
-    for name, text in grids.items():
-        parser.add_argument(
-            f"--{name.replace('_', '-')}",
-            dest=name,
-            nargs="+",
-            type=types.get(name, float),
-            default=getattr(default, name),
-            help=text,
-        )
-    parser.add_argument(
-        "--rounds", type=int, default=default.rounds, help="most passes over every block"
-    )
-    parser.add_argument("--top", type=int, default=default.top, help="candidates in the doc")
-    parser.add_argument("--workers", type=int, help="worker processes (default: os.cpu_count())")
-    parser.add_argument("--out", default=default.out, help="JSON file to write")
-    parser.add_argument("--doc", default=default.doc, help="Markdown file with the tune markers")
-    parser.add_argument(
-        "--no-doc", dest="doc", action="store_const", const=None, help="leave the doc alone"
-    )
-    parser.add_argument(
-        "--no-progress", dest="progress", action="store_false", help="no progress bar"
-    )
-    ns = vars(parser.parse_args(argv))
-    for name in ("scenarios", *TUNED):
-        ns[name] = tuple(ns[name])
-    return Args(**ns)
-
-
-def _on_off(text: str) -> bool:
-    """``on`` / ``off`` on the command line."""
-    if text not in ("on", "off"):
-        raise argparse.ArgumentTypeError(f"expected on or off, got {text!r}")
-    return text == "on"
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(Args, argv, prog=PROG)
 
 
 def _format(value: Any) -> str:
