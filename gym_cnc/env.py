@@ -561,7 +561,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def _observation(self) -> np.ndarray:
         x, y, theta = self._state[:3]
         rows, k, last = self._ref_rows, self._k, self._last
-        previews = [rows[min(k + j, last)][:2] for j in self.preview_steps]
+        previews = [rows[min(k + j, last)] for j in self.preview_steps]
         if len(self.task.obstacles):
             scale = 1.0 / self.sensor_range
             ranges = [
@@ -591,7 +591,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             bool(collided),
             clearance,
             distance,
-            _vector,
+            np.array,
         )
 
     # -- for controllers and plots ---------------------------------------------------------
@@ -605,11 +605,6 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     def step_index(self) -> int:
         """k, the index of the current reference sample."""
         return self._k
-
-
-def _vector(*entries: float) -> FloatArray:
-    """The floats as one array (the info's pose, reference pose and velocity)."""
-    return np.array(entries)
 
 
 def _sequence(name: str, value: Any) -> list[Any]:

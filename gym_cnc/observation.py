@@ -23,7 +23,7 @@ from gym_cnc.geometry import robot_frame, wrap_angle
 def observation(
     state: Sequence[Any],
     reference: Sequence[Any],
-    previews: Iterable[tuple[Any, Any]],
+    previews: Iterable[Sequence[Any]],
     action: Sequence[Any],
     ranges: Sequence[Any],
     xp: ModuleType = math,
@@ -35,7 +35,8 @@ def observation(
     Args:
         state: (x, y, theta, v, omega) [m, m, rad, m/s, rad/s].
         reference: the current sample (x_r, y_r, theta_r, v_r, omega_r) (eqs. 7–8).
-        previews: (x, y) of each preview sample [m], in the order of ``preview_steps``.
+        previews: each preview sample, in the order of ``preview_steps``: its entries 0 and 1
+            are (x, y) [m] (a reference row, or a pair of arrays).
         action: the previous clipped action (two entries).
         ranges: the range readings divided by the sensor range.
         xp: ``math`` or ``numpy``.
@@ -47,8 +48,10 @@ def observation(
     xr, yr, thr, vr, wr = reference
     c, s = xp.cos(theta), xp.sin(theta)
     e_theta = thr - theta
+    forward, left = robot_frame(xr - x, yr - y, c, s)
     entries = [
-        *robot_frame(xr - x, yr - y, c, s),
+        forward,
+        left,
         xp.sin(e_theta),
         xp.cos(e_theta),
         vr,
@@ -58,8 +61,8 @@ def observation(
         action[0],
         action[1],
     ]
-    for px, py in previews:
-        entries += robot_frame(px - x, py - y, c, s)
+    for point in previews:
+        entries += robot_frame(point[0] - x, point[1] - y, c, s)
     entries += ranges
     return entries
 
@@ -114,16 +117,16 @@ def info(
         time: t = k Ts [s].
         torque: the applied (tau_L, tau_R) as the array to report [N·m].
         collided, clearance, distance: as reported.
-        stack: makes one reported array of its arguments: ``(3,)`` for floats, ``(n, 3)`` for
-            (n,) arrays.
+        stack: makes one reported array of a tuple: ``np.array``, (3,) of three floats; for
+            three (n,) arrays, an (n, 3) array of them as columns.
     """
     x, y, theta, v, omega = state
     return {
-        "pose": stack(x, y, wrap_angle(theta)),
-        "reference_pose": stack(*reference_position, reference_heading),
+        "pose": stack((x, y, wrap_angle(theta))),
+        "reference_pose": stack((reference_position[0], reference_position[1], reference_heading)),
         "time": time,
         "torque": torque,
-        "velocity": stack(v, omega),
+        "velocity": stack((v, omega)),
         "collided": collided,
         "clearance": clearance,
         "tracking_error": distance,

@@ -652,7 +652,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             collided,
             clearance,
             distance,
-            _columns,
+            _stack_columns,
         )
         return obs, info, (ref_now[3] - theta, distance, collided)
 
@@ -852,6 +852,11 @@ def _columns(*columns: FloatArray) -> FloatArray:
     for j, column in enumerate(columns):
         out[:, j] = column
     return out
+
+
+def _stack_columns(columns: Sequence[FloatArray]) -> FloatArray:
+    """:func:`_columns` of a sequence: the info's arrays (``gym_cnc.observation.info``)."""
+    return _columns(*columns)
 
 
 def _add_masks(info: dict[str, Any], keys: Sequence[str], present: BoolArray) -> None:
