@@ -30,7 +30,6 @@ the load average is printed because other processes on the machine slow every ru
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import dataclasses
 import io
@@ -48,6 +47,7 @@ import gymnasium as gym
 import numpy as np
 
 import gym_cnc
+from gym_cnc import cli
 from gym_cnc.env import TrackingEnv
 
 OUR_ID = "gym_cnc/LemniscateObstacle-v0"
@@ -55,38 +55,44 @@ SIZES = (1, 64, 1024, 4096)
 
 
 @dataclasses.dataclass
-class Args:
+class Options:
+    """The command line; :func:`parse_args` resolves the defaults that depend on ``--quick``."""
+
     quick: bool = False
     """shorter runs (about 0.3 s each, 2 repeats) for a smoke check"""
-    json: str | None = None
+    json: str | None = dataclasses.field(default=None, metadata={"cli": {"metavar": "FILE"}})
     """also write the results to this JSON file"""
     profile: bool = True
     """profile the 4096-robot vector env and print the functions that take the time"""
-    duration: float = 1.0
-    """least seconds per timed run"""
-    repeats: int = 3
-    """timed runs per measurement; the best one is reported"""
+    duration: float | None = None
+    """least seconds per timed run (default: 1, 0.3 with --quick)"""
+    repeats: int | None = None
+    """timed runs per measurement, the best one reported (default: 3, 2 with --quick)"""
     seed: int = 0
     """seed of the environments and of the action array"""
 
 
+@dataclasses.dataclass
+class Args:
+    """What one run measures (:class:`Options` with every default resolved)."""
+
+    quick: bool = False
+    json: str | None = None
+    profile: bool = True
+    duration: float = 1.0
+    repeats: int = 3
+    seed: int = 0
+
+
 def parse_args(argv: list[str] | None = None) -> Args:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="short runs, for a smoke check")
-    parser.add_argument("--json", metavar="FILE", default=None, help="write results as JSON")
-    parser.add_argument("--no-profile", dest="profile", action="store_false", help="skip cProfile")
-    parser.add_argument("--duration", type=float, default=None, help="least seconds per run")
-    parser.add_argument("--repeats", type=int, default=None, help="runs per measurement")
-    parser.add_argument("--seed", type=int, default=0)
-    ns = parser.parse_args(argv)
-    duration = ns.duration if ns.duration is not None else (0.3 if ns.quick else 1.0)
-    repeats = ns.repeats if ns.repeats is not None else (2 if ns.quick else 3)
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    ns = cli.parse(Options, argv, prog="python benchmarks/bench_env.py")
     return Args(
         quick=ns.quick,
         json=ns.json,
         profile=ns.profile,
-        duration=duration,
-        repeats=repeats,
+        duration=ns.duration if ns.duration is not None else (0.3 if ns.quick else 1.0),
+        repeats=ns.repeats if ns.repeats is not None else (2 if ns.quick else 3),
         seed=ns.seed,
     )
 

@@ -129,6 +129,8 @@ COMMANDS = [
     ("gym_cnc.demo", "Args"),
     ("benchmarks.bench_controller", "Options"),
     ("benchmarks.bench_train", "Args"),
+    ("benchmarks.bench_env", "Options"),
+    ("baselines.mpc.tune", "Args"),
 ]
 
 

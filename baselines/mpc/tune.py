@@ -22,7 +22,6 @@ Examples::
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import itertools
 import json
@@ -40,6 +39,7 @@ from baselines import files
 from baselines.cognitive.tune import Score, dev_scenarios, score
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
 from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
+from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 
 DEFAULT_OUT = "baselines/mpc/data/tuning.json"
@@ -56,55 +56,30 @@ class Args:
     """Command-line arguments (see ``--help``)."""
 
     horizon: tuple[int, ...] = (6, 10)
+    """horizons N to try [control periods]"""
     heading_weight: tuple[float, ...] = (0.1,)
+    """heading weights w_θ to try"""
     velocity_weight: tuple[float, ...] = (0.1, 1.0)
+    """velocity weights w_v to try"""
     inflation: tuple[float, ...] = (0.02, 0.04)
+    """obstacle inflations to try [m]"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
+    """dev scenarios; any other split is refused"""
     episodes: int = 3
+    """episodes per scenario (its first episode seeds)"""
     workers: int | None = None
+    """worker processes (default: os.cpu_count()); 1 runs everything in this process"""
     out: str = DEFAULT_OUT
+    """JSON file to write"""
     doc: str | None = DEFAULT_DOC
+    """Markdown file whose block between the tune markers is rewritten (--no-doc: none)"""
     progress: bool = True
+    """show a progress bar"""
 
 
 def parse_args(argv: list[str] | None = None) -> Args:
-    """Parse the command line into :class:`Args`."""
-    default = Args()
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
-    grid_help = {
-        "horizon": (int, "horizons N to try [control periods]"),
-        "heading_weight": (float, "heading weights w_θ to try"),
-        "velocity_weight": (float, "velocity weights w_v to try"),
-        "inflation": (float, "obstacle inflations to try [m]"),
-    }
-    for name, (kind, text) in grid_help.items():
-        flag = "--" + name.replace("_", "-")
-        parser.add_argument(flag, type=kind, nargs="+", default=getattr(default, name), help=text)
-    parser.add_argument(
-        "--scenarios",
-        nargs="+",
-        default=default.scenarios,
-        help="dev scenarios (default: every one)",
-    )
-    parser.add_argument(
-        "--episodes",
-        type=int,
-        default=default.episodes,
-        help="episodes per scenario (its first episode seeds)",
-    )
-    parser.add_argument("--workers", type=int, help="worker processes (default: os.cpu_count())")
-    parser.add_argument("--out", default=default.out, help="JSON file to write")
-    parser.add_argument("--doc", default=default.doc, help="Markdown file with the markers")
-    parser.add_argument(
-        "--no-doc", dest="doc", action="store_const", const=None, help="leave the doc alone"
-    )
-    parser.add_argument(
-        "--no-progress", dest="progress", action="store_false", help="no progress bar"
-    )
-    ns = vars(parser.parse_args(argv))
-    for name in (*TUNED, "scenarios"):
-        ns[name] = tuple(ns[name])
-    return Args(**ns)
+    """Parse the command line into :class:`Args` (:func:`gym_cnc.cli.parse`)."""
+    return cli.parse(Args, argv, prog=PROG)
 
 
 def candidates(args: Args) -> list[NMPCOptions]:
