@@ -144,6 +144,7 @@ def test_list_scenarios_names_split_and_difference(capsys: pytest.CaptureFixture
     assert printed.splitlines() == scenario_table()
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_quick_mode_writes_every_file(quick_run: Path) -> None:
     table = (quick_run / "table.md").read_text(encoding="utf-8")
     assert table.startswith("# Controller comparison\n")
@@ -158,6 +159,7 @@ def test_quick_mode_writes_every_file(quick_run: Path) -> None:
     assert not list(quick_run.rglob("*.tmp"))  # no temporary file left behind
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_episodes_csv_has_one_row_per_episode(quick_run: Path) -> None:
     rows = report.read_episodes(quick_run / "episodes.csv")
     assert list(rows[0]) == list(report.EPISODE_COLUMNS)
@@ -180,6 +182,7 @@ def test_episodes_csv_has_one_row_per_episode(quick_run: Path) -> None:
     assert sum(r["scenario"] == "square-paper" for r in rows) == len(QUICK_POLICIES)
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_any_row_reruns_alone_through_the_public_api(quick_run: Path) -> None:
     rows = report.read_episodes(quick_run / "episodes.csv")
     for policy in QUICK_POLICIES:
@@ -188,6 +191,7 @@ def test_any_row_reruns_alone_through_the_public_api(quick_run: Path) -> None:
             _assert_row_reruns(row)
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_evaluate_reruns_a_row(quick_run: Path, tmp_path: Path) -> None:
     from baselines import evaluate
 
@@ -204,6 +208,7 @@ def test_evaluate_reruns_a_row(quick_run: Path, tmp_path: Path) -> None:
         assert values[key] == float(row[key]), key
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_summary_matches_the_episodes(quick_run: Path) -> None:
     data = json.loads((quick_run / "summary.json").read_text())
     rows = report.read_episodes(quick_run / "episodes.csv")
@@ -245,6 +250,7 @@ def test_summary_matches_the_episodes(quick_run: Path) -> None:
         assert low <= a["iqm_position_rmse"] <= high
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_tables_state_split_inputs_and_failures(quick_run: Path) -> None:
     table = (quick_run / "table.md").read_text()
     assert "## What each controller is given" in table
@@ -256,6 +262,7 @@ def test_tables_state_split_inputs_and_failures(quick_run: Path) -> None:
     assert "median_compute" not in (quick_run / "episodes.csv").read_text()  # timing apart
 
 
+@pytest.mark.slow  # the quick comparison run (~1 min) that these tests read
 def test_same_run_gives_byte_identical_files(quick_run: Path, tmp_path: Path) -> None:
     """In worker processes and another folder: the same bytes (the timing file excepted)."""
     _quick(tmp_path, workers=2)
