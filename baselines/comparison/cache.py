@@ -57,12 +57,17 @@ REPORT_ONLY = (
     "baselines/comparison/summary.py",
     "baselines/comparison/figures.py",
     "baselines/rl/training.py",
+    "baselines/rl/rundir.py",
+    "baselines/rl/checkpoint.py",
+    "baselines/rl/warmstart.py",
+    "baselines/rl/callbacks.py",
     "baselines/rl/sweep.py",
     "baselines/rl/zoo.py",
     "baselines/rl/curves.py",
     "baselines/cognitive/tune.py",
     "baselines/cognitive/train_identifier.py",
     "baselines/mpc/tune.py",
+    "gym_cnc/cli.py",
 )
 LIBRARIES = (
     "numpy",
