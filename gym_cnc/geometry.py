@@ -180,41 +180,6 @@ def signed_distance_batch(points: ArrayLike, poly: FloatArray) -> FloatArray:
     return np.where(inside, -dist, dist)
 
 
-def segment_intersects_polygon(
-    start: ArrayLike, end: ArrayLike, poly: FloatArray, margin: float = 0.0
-) -> NDArray[np.bool_]:
-    """Whether segments come within ``margin`` of a convex polygon.
-
-    Exact for ``margin = 0`` (separating-axis test on the polygon's edge normals and the
-    segment's normal); for ``margin > 0`` the polygon is grown by ``margin`` along its edge
-    normals, which over-covers its corners slightly (conservative).
-
-    Args:
-        start, end: (..., 2) segment end points [m].
-        poly: (N, 2) counter-clockwise convex polygon [m].
-        margin: clearance to keep [m], >= 0.
-
-    Returns:
-        (...) booleans.
-    """
-    s = np.asarray(start, dtype=np.float64)
-    e = np.asarray(end, dtype=np.float64)
-    normals, offsets = edge_normals(poly)
-    offsets = offsets + margin
-    ps = s @ normals.T  # (..., N)
-    pe = e @ normals.T
-    separated_by_edge = np.any(np.minimum(ps, pe) > offsets, axis=-1)
-    d = e - s
-    seg_normal = np.stack([-d[..., 1], d[..., 0]], axis=-1)  # (..., 2)
-    proj = np.einsum("...k,nk->...n", seg_normal, poly)  # (..., N)
-    base = np.sum(seg_normal * s, axis=-1)
-    reach = margin * np.hypot(seg_normal[..., 0], seg_normal[..., 1])
-    separated_by_segment = (np.min(proj, axis=-1) - reach > base) | (
-        np.max(proj, axis=-1) + reach < base
-    )
-    return ~(separated_by_edge | separated_by_segment)
-
-
 # Elements per temporary array of the padded queries: larger batches are cut into chunks of
 # rows, whose temporaries stay in cache (results are per row, so the same either way).
 _CHUNK_ELEMENTS = 32768

@@ -14,7 +14,6 @@ from gym_cnc.geometry import (
     padded_signed_distance,
     rectangle,
     robot_frame,
-    segment_intersects_polygon,
     signed_distance_batch,
     wrap_angle,
 )
@@ -275,81 +274,6 @@ def test_signed_distance_to_a_triangle_outside_a_vertex_and_an_edge() -> None:
     np.testing.assert_allclose(signed_distance_batch(points, tri), expected)
     triangle = ObstacleMap([tri])
     assert [triangle.signed_distance(*p) for p in points] == pytest.approx(expected)
-
-
-# ---------------------------------------------------------------------------------------------
-# Segment intersection
-
-
-@pytest.mark.parametrize(
-    ("start", "end", "expected"),
-    [
-        ((-1.0, 0.5), (2.0, 0.5), True),  # crosses straight through
-        ((-0.5, -0.5), (0.5, 1.5), True),  # crosses the left edge diagonally
-        ((0.2, 0.2), (0.8, 0.7), True),  # wholly inside
-        ((0.5, 0.5), (3.0, 3.0), True),  # starts inside
-        ((-1.0, 1.0), (2.0, 1.0), True),  # runs along the top edge
-        ((1.0, 1.0), (2.0, 2.0), True),  # touches a vertex
-        ((-1.0, 0.0), (1.0, 2.0), True),  # touches the corner (0, 1) and no more
-        ((-1.0, 1.5), (2.0, 1.5), False),  # passes above
-        ((1.5, -1.0), (1.5, 2.0), False),  # passes to the right
-        ((-1.0, 1.1), (1.1, -1.0), True),  # clips the corner (0, 0)
-        ((-1.0, 0.9), (0.9, -1.0), False),  # just misses the corner (0, 0)
-        ((1.2, 2.0), (2.0, 1.2), False),  # near the corner (1, 1), outside the SAT band
-        ((2.0, 0.5), (3.0, 0.5), False),  # collinear with a crossing line, beyond it
-        ((0.5, 0.5), (0.5, 0.5), True),  # a point inside
-        ((1.5, 0.5), (1.5, 0.5), False),  # a point outside
-    ],
-)
-def test_segment_intersects_polygon(
-    start: tuple[float, float], end: tuple[float, float], expected: bool
-) -> None:
-    assert bool(segment_intersects_polygon(start, end, UNIT_SQUARE)) is expected
-    assert bool(segment_intersects_polygon(end, start, UNIT_SQUARE)) is expected
-
-
-def test_segment_intersects_polygon_with_margin() -> None:
-    start, end = (-1.0, 1.05), (2.0, 1.05)  # 5 cm above the top edge
-    assert not segment_intersects_polygon(start, end, UNIT_SQUARE)
-    assert not segment_intersects_polygon(start, end, UNIT_SQUARE, margin=0.04)
-    assert segment_intersects_polygon(start, end, UNIT_SQUARE, margin=0.06)
-    # A vertical segment 10 cm to the right of the square.
-    assert not segment_intersects_polygon((1.1, -1.0), (1.1, 2.0), UNIT_SQUARE, margin=0.09)
-    assert segment_intersects_polygon((1.1, -1.0), (1.1, 2.0), UNIT_SQUARE, margin=0.11)
-    # A segment diagonal near a corner, 0.1 m from the corner (1, 1) along the diagonal:
-    # within a 0.11 margin either way.
-    d = 0.1 / math.sqrt(2)
-    a, b = (1.0 + d + 0.5, 1.0 + d - 0.5), (1.0 + d - 0.5, 1.0 + d + 0.5)
-    assert not segment_intersects_polygon(a, b, UNIT_SQUARE)
-    assert segment_intersects_polygon(a, b, UNIT_SQUARE, margin=0.11)
-
-
-def test_segment_intersects_polygon_broadcasts() -> None:
-    starts = np.array([[-1.0, 0.5], [-1.0, 1.5], [0.5, 0.5]])
-    ends = np.array([[2.0, 0.5], [2.0, 1.5], [0.6, 0.6]])
-    out = segment_intersects_polygon(starts, ends, UNIT_SQUARE)
-    assert out.shape == (3,)
-    assert out.tolist() == [True, False, True]
-    grid = segment_intersects_polygon(
-        starts[None].repeat(2, 0), ends[None].repeat(2, 0), UNIT_SQUARE
-    )
-    assert grid.shape == (2, 3)
-
-
-def test_segment_intersection_agrees_with_dense_sampling() -> None:
-    rng = np.random.default_rng(5)
-    tri = as_convex_polygon([[0.2, 0.1], [0.9, 0.4], [0.3, 0.8]])
-    starts = rng.uniform(-0.5, 1.5, size=(400, 2))
-    ends = rng.uniform(-0.5, 1.5, size=(400, 2))
-    got = segment_intersects_polygon(starts, ends, tri)
-    s = np.linspace(0, 1, 2001)[:, None, None]
-    samples = starts + s * (ends - starts)  # (2001, 400, 2)
-    min_distance = signed_distance_batch(samples, tri).min(axis=0)
-    clear = min_distance > 2e-3
-    hit = min_distance < -1e-9
-    assert np.all(got[hit])
-    assert not np.any(got[clear])
-    assert hit.sum() > 50 and clear.sum() > 50
 
 
 # ---------------------------------------------------------------------------------------------

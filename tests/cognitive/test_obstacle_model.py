@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike
 
 from baselines.cognitive.obstacle_model import (
     ObstacleNet,
@@ -14,7 +15,7 @@ from baselines.cognitive.obstacle_model import (
     inside_any,
     stable_sigmoid,
 )
-from gym_cnc.geometry import as_convex_polygon, rectangle, segment_intersects_polygon
+from gym_cnc.geometry import as_convex_polygon, rectangle, signed_distance_batch
 from gym_cnc.obstacles import ObstacleMap
 
 POLYGONS = {
@@ -121,15 +122,107 @@ def test_inflate_polygon_moves_every_edge_out() -> None:
     np.testing.assert_allclose([depth(*m) for m in mids], 0.05, atol=1e-12)
 
 
-def test_path_hits_matches_exact_segment_test() -> None:
+UNIT_SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+
+
+def _segment_hits(net: ObstacleNet, start: ArrayLike, end: ArrayLike) -> np.ndarray:
+    """``net.path_hits`` of the segments start -> end, each a two-point path: (...) booleans."""
+    path = np.stack(np.broadcast_arrays(np.asarray(start, float), np.asarray(end, float)), -2)
+    hit = net.path_hits(path)[1]
+    assert hit.shape == (*path.shape[:-2], 1)
+    return hit[..., 0]
+
+
+@pytest.mark.parametrize(
+    ("start", "end", "expected"),
+    [
+        ((-1.0, 0.5), (2.0, 0.5), True),  # crosses, both ends outside
+        ((-0.5, -0.5), (0.5, 1.5), True),  # crosses the left edge diagonally
+        ((-1.0, 1.0), (2.0, 1.0), True),  # runs along the top edge
+        ((0.5, 0.5), (3.0, 3.0), True),  # starts inside
+        ((0.2, 0.3), (0.7, 0.6), True),  # wholly inside
+        ((1.0, 1.0), (2.0, 2.0), True),  # touches a vertex
+        ((-1.0, 0.0), (1.0, 2.0), True),  # touches the corner (0, 1) and no more
+        ((-1.0, 1.5), (2.0, 1.5), False),  # passes above
+        ((1.5, -1.0), (1.5, 2.0), False),  # passes to the right
+        ((-1.0, 1.1), (1.1, -1.0), True),  # clips the corner (0, 0)
+        ((-1.0, 0.9), (0.9, -1.0), False),  # just misses the corner (0, 0)
+        ((1.2, 2.0), (2.0, 1.2), False),  # near the corner (1, 1): outside no single edge
+        ((2.0, 0.5), (3.0, 0.5), False),  # on a line through the square, beyond it
+        ((-0.5, 0.5), (-0.1, 0.5), False),  # on that line, short of it
+        ((0.5, 0.5), (0.5, 0.5), True),  # a point inside
+        ((1.5, 0.5), (1.5, 0.5), False),  # a point outside
+    ],
+)
+def test_path_hits_segment_cases(
+    start: tuple[float, float], end: tuple[float, float], expected: bool
+) -> None:
+    net = ObstacleNet.from_vertices(UNIT_SQUARE)
+    assert bool(_segment_hits(net, start, end)) is expected
+    assert bool(_segment_hits(net, end, start)) is expected
+
+
+def test_path_hits_with_inflate() -> None:
+    def hits(start: tuple[float, float], end: tuple[float, float], inflate: float) -> bool:
+        return bool(
+            _segment_hits(ObstacleNet.from_vertices(UNIT_SQUARE, inflate=inflate), start, end)
+        )
+
+    start, end = (-1.0, 1.05), (2.0, 1.05)  # 5 cm above the top edge
+    assert not hits(start, end, 0.0)
+    assert not hits(start, end, 0.04)
+    assert hits(start, end, 0.06)
+    # A vertical segment 10 cm to the right of the square.
+    assert not hits((1.1, -1.0), (1.1, 2.0), 0.09)
+    assert hits((1.1, -1.0), (1.1, 2.0), 0.11)
+    # A diagonal segment 0.1 m from the corner (1, 1) along the diagonal: the mitred corner of
+    # a 0.11 m margin reaches 0.11 sqrt(2) m out, so it is cut; a 0.07 m margin is not.
+    d = 0.1 / math.sqrt(2)
+    a, b = (1.0 + d + 0.5, 1.0 + d - 0.5), (1.0 + d - 0.5, 1.0 + d + 0.5)
+    assert not hits(a, b, 0.0)
+    assert not hits(a, b, 0.07)
+    assert hits(a, b, 0.11)
+
+
+def test_path_hits_polylines_broadcast() -> None:
+    net = ObstacleNet.from_vertices(UNIT_SQUARE)
+    # One polyline: above the square, down through it, out to the right.
+    inside, hit = net.path_hits([[-1.0, 1.5], [2.0, 1.5], [0.5, 0.5], [3.0, 0.5]])
+    assert inside.tolist() == [False, False, True, False]
+    assert hit.tolist() == [False, True, True]
+    starts = np.array([[-1.0, 0.5], [-1.0, 1.5], [0.5, 0.5]])
+    ends = np.array([[2.0, 0.5], [2.0, 1.5], [0.6, 0.6]])
+    assert _segment_hits(net, starts, ends).tolist() == [True, False, True]
+    grid = _segment_hits(net, starts[None].repeat(2, 0), ends[None].repeat(2, 0))
+    assert grid.tolist() == [[True, False, True]] * 2
+
+
+def test_path_hits_matches_dense_signed_distance() -> None:
+    """A segment cuts the (inflated) polygon iff its least signed distance is <= 0.
+
+    The distance, sampled at S points along the segment, is 1-Lipschitz: the true least one is
+    at most the sampled least and at least that minus half a sample spacing. Segments whose
+    sampled least distance falls in that band are left out; they are few.
+    """
     rng = np.random.default_rng(5)
+    samples = np.linspace(0.0, 1.0, 801)[:, None, None]
     for poly in POLYGONS.values():
         net = ObstacleNet.from_vertices(poly, inflate=0.03)
         centre = poly.mean(axis=0)
         a = centre + rng.normal(0.0, 0.3, size=(3000, 2))
         b = a + rng.normal(0.0, 0.2, size=(3000, 2))
         inside, hit = net.path_hits(np.stack([a, b], axis=1))
-        np.testing.assert_array_equal(hit[:, 0], segment_intersects_polygon(a, b, net.vertices))
+        least = signed_distance_batch(a + samples * (b - a), net.vertices).min(axis=0)
+        band = 0.5 * np.hypot(*(b - a).T) / (len(samples) - 1)
+        cut, clear = least <= 0.0, least > band
+        np.testing.assert_array_equal(hit[cut, 0], True)
+        np.testing.assert_array_equal(hit[clear, 0], False)
+        assert np.count_nonzero(~(cut | clear)) < 10
+        # Segments that cut with both ends outside: only the segment's own test finds them.
+        ends_out = (signed_distance_batch(a, net.vertices) > 0) & (
+            signed_distance_batch(b, net.vertices) > 0
+        )
+        assert np.count_nonzero(cut & ends_out) > 20
         np.testing.assert_array_equal(inside[:, 0], net.inside(a))
         assert 0.02 < hit.mean() < 0.9
 
