@@ -32,9 +32,19 @@ default:
   policy_kwargs:
     net_arch: [64, 64]
 
+# What `python -m baselines.rl.sweep --algos td3 --envs gym_cnc/Lemniscate-v0 gym_cnc/Square-v0
+# --seeds 0 1 2 3 4 --ship` kept (the best dev evaluation, 2 episodes per dev scenario):
+# lemniscate θ MSE 0.0037-0.012 (x, y below 0.0015), square θ 0.05-0.16 (x, y 0.003-0.047):
+# the square's corners need more than 12 k steps, as for SAC.
+#
 # The obstacle ids: as sac.yaml, from scratch and without ending the training episode on
 # contact (the collision term, -10 per step in contact, still applies); the dev scenarios that
-# choose the kept evaluation do terminate.
+# choose the kept evaluation do terminate. 15 k steps are not enough for TD3 either. The
+# sweep's seeds 0-4 kept, on LemniscateObstacle-v0: four clean evaluations with θ MSE
+# 0.17-0.44 (x, y 0.012-0.076), and seed 1 a clean one at 2 k steps that does not track (θ
+# 3.1: the rule ranks any clean evaluation above one with a collision); on SquareObstacle-v0:
+# seed 3 clean with θ 0.19, seeds 1, 2 and 4 clean but off the path (θ 0.43-3.5), seed 0 with
+# a collision in 2 of 6 dev episodes (no evaluation of that run was clean).
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 15000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
