@@ -54,7 +54,7 @@ from typing import Literal
 import numpy as np
 
 from gym_cnc.dynamics import RobotParams, inverse_dynamics
-from gym_cnc.geometry import robot_frame
+from gym_cnc.geometry import robot_frame, wrap_angle
 from gym_cnc.tracking import backstepping_command
 
 Law = Literal["corrected", "literal"]
@@ -278,7 +278,7 @@ def robot_frame_error(
     x, y, theta = pose
     dx, dy = reference[0] - x, reference[1] - y
     c, s = math.cos(theta), math.sin(theta)
-    e_theta = math.remainder(reference[2] - theta, 2.0 * math.pi)
+    e_theta = wrap_angle(reference[2] - theta)
     e_x, e_y = robot_frame(dx, dy, c, s)
     return e_x, e_y, e_theta
 

@@ -63,6 +63,7 @@ from baselines.cognitive.feedback import GainDesign, Law
 from baselines.cognitive.planner import PlannerParams, replan, stop_short
 from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams
+from gym_cnc.geometry import wrap_angle
 from gym_cnc.scenario import Task
 from gym_cnc.trajectories import Reference
 
@@ -401,7 +402,7 @@ class CognitivePolicy(_TaskPolicy):
             plus = self.nominal_prediction(pose, velocity, tuple(np.add(torque, step)))
             minus = self.nominal_prediction(pose, velocity, tuple(np.subtract(torque, step)))
             d = np.subtract(plus, minus)
-            d[2] = math.remainder(float(d[2]), 2.0 * math.pi)
+            d[2] = wrap_angle(float(d[2]))
             columns.append(d / (2.0 * h))
         return np.stack(columns, axis=1)
 
@@ -470,7 +471,7 @@ class CognitivePolicy(_TaskPolicy):
         st = self._ident
         if self.adapt_gains:
             pe = np.array(target) - np.array(predicted)
-            pe[2] = math.remainder(float(pe[2]), 2.0 * math.pi)
+            pe[2] = wrap_angle(float(pe[2]))
             jac = self._torque_jacobian(pose, velocity, torque)
             e_dot = feedback.error_rate(error, velocity[0], velocity[1], v_r, w_r)
             law: feedback.GradientLaw = "step-ahead" if self.law == "corrected" else "literal"
