@@ -183,7 +183,8 @@ class Disturbance:
 
     @property
     def active(self) -> bool:
-        return self.mode != "none" and any(a != 0.0 for a in self.amplitude)
+        # Two comparisons rather than any() over a generator: read on every step.
+        return self.mode != "none" and (self.amplitude[0] != 0.0 or self.amplitude[1] != 0.0)
 
     def value(self, t: float) -> tuple[float, float]:
         """w(t) [units of ``mode``]."""

@@ -15,7 +15,7 @@ from gym_cnc import dynamics, observation
 from gym_cnc.actions import ActionMode, parse_action_mode
 from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.randomization import EpisodeRandomization, parse_randomization
-from gym_cnc.rewards import REWARD_TERMS, RewardWeights, reward_terms
+from gym_cnc.rewards import REWARD_INFO_KEYS, RewardWeights, reward_terms
 from gym_cnc.scenario import Scenario, Task, build_scenario, load_scenario_file
 from gym_cnc.validation import flag, integer, is_real, real_number
 
@@ -506,8 +506,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         )
 
         info = self._info(clearance, collided, distance)
-        for name, value in zip(REWARD_TERMS, terms, strict=True):
-            info[f"reward_{name}"] = value
+        info.update(zip(REWARD_INFO_KEYS, terms, strict=True))
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(sum(terms)), terminated, truncated, info

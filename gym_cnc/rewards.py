@@ -27,6 +27,8 @@ from typing import Any
 from gym_cnc.validation import real_number
 
 REWARD_TERMS: tuple[str, ...] = ("position", "heading", "effort", "smoothness", "collision")
+# Their info keys, "reward_<term>", formatted once rather than on every step.
+REWARD_INFO_KEYS: tuple[str, ...] = tuple(f"reward_{name}" for name in REWARD_TERMS)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -44,12 +44,15 @@ from gym_cnc.geometry import (
     wrap_angle,
 )
 from gym_cnc.random_env import RandomTrackingEnv
-from gym_cnc.rewards import REWARD_TERMS, reward_terms
+from gym_cnc.rewards import REWARD_INFO_KEYS, reward_terms
 from gym_cnc.scenario import Scenario, Task
 
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 State = tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+# SyncVectorEnv's "_<key>" mask names of the info keys, formatted once rather than every step.
+_INFO_MASK_KEYS: tuple[str, ...] = tuple(f"_{key}" for key in INFO_KEYS)
+_REWARD_MASK_KEYS: tuple[str, ...] = tuple(f"_{key}" for key in REWARD_INFO_KEYS)
 
 
 class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
@@ -321,7 +324,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._start_episodes(rows)
         self._prev_done[rows_mask] = False
         obs, info, _ = self._evaluate(None)
-        _add_masks(info, INFO_KEYS, rows_mask)
+        _add_masks(info, _INFO_MASK_KEYS, rows_mask)
         return obs, info
 
     def step(
@@ -381,13 +384,13 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         reward = terms[0] + terms[1] + terms[2] + terms[3] + terms[4]
         done = terminated | truncated
 
-        _add_masks(info, INFO_KEYS, np.ones(self.num_envs, dtype=bool))
+        _add_masks(info, _INFO_MASK_KEYS, np.ones(self.num_envs, dtype=bool))
         stepped = ~resetting
         # As SyncVectorEnv: a key is present when some row has it.
         if not any_reset or stepped.any():
-            for name, term in zip(REWARD_TERMS, terms, strict=True):
-                info[f"reward_{name}"] = term
-                info[f"_reward_{name}"] = stepped.copy()
+            for key, mask_key, term in zip(REWARD_INFO_KEYS, _REWARD_MASK_KEYS, terms, strict=True):
+                info[key] = term
+                info[mask_key] = stepped.copy()
         if self.autoreset_mode is AutoresetMode.NEXT_STEP:
             self._prev_done = done
         elif np.count_nonzero(done):
@@ -583,12 +586,12 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         obs[rows], reset_info = self._reset_values(rows)
         for key in INFO_KEYS:
             info[key][rows] = reset_info[key]
-        for name in REWARD_TERMS:
+        for key, mask_key in zip(REWARD_INFO_KEYS, _REWARD_MASK_KEYS, strict=True):
             if rows.size == self.num_envs:
-                del info[f"reward_{name}"], info[f"_reward_{name}"]
+                del info[key], info[mask_key]
             else:
-                info[f"reward_{name}"][rows] = 0.0
-                info[f"_reward_{name}"][rows] = False
+                info[key][rows] = 0.0
+                info[mask_key][rows] = False
         info["final_obs"], info["_final_obs"] = final_obs, done.copy()
         info["final_info"], info["_final_info"] = final_info, done.copy()
 
@@ -859,10 +862,11 @@ def _stack_columns(columns: Sequence[FloatArray]) -> FloatArray:
     return _columns(*columns)
 
 
-def _add_masks(info: dict[str, Any], keys: Sequence[str], present: BoolArray) -> None:
-    """SyncVectorEnv's ``_<key>`` masks: which rows have each of ``keys``."""
-    for key in keys:
-        info[f"_{key}"] = present.copy()
+def _add_masks(info: dict[str, Any], mask_keys: Sequence[str], present: BoolArray) -> None:
+    """SyncVectorEnv's ``_<key>`` masks (``mask_keys``: the "_<key>" names): which rows have
+    each key."""
+    for mask_key in mask_keys:
+        info[mask_key] = present.copy()
 
 
 def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:

@@ -22,17 +22,18 @@ the defaults, −0.21–0.42 m/s and ±1.6 rad/s, covering the lemniscate's 0.07
 ±0.95 rad/s), and torque and velocity are decorrelated.
 
 **Training set.** The paper's is 125 patterns; one such record covers the 4-D input space too
-thinly to generalise (with ``--sequences 1``: J = 7.9e-7 on it, 1.7e-5 on held-out records),
-so the default is ``sequences`` = 8 independent records of ``patterns`` = 125 (1000 patterns).
+thinly to generalise (``--sequences 1`` fits it far below the held-out record's J, which
+the script reports beside it), so the default is ``sequences`` = 8 independent records of
+``patterns`` = 125 (1000 patterns).
 
 **Optimiser.** ``"lm"`` (default): Levenberg–Marquardt on the residuals of eq. 6, whose
 Jacobian is propagated forward through the context (real-time recurrent learning: the forward
 twin of dynamic back-propagation); one epoch is one accepted LM step (the damping, starting
 at ``learning_rate``, is raised ×10 until J decreases and lowered ×10 after), and training
-stops early when no damping decreases J. The default 300 epochs give J ≈ 1e-7 (physical); their
-fit time is table (c) of ``python benchmarks/bench_controller.py``. ``"gd"``: the paper's
-steepest descent on the dynamic back-propagation gradient with its learning rate 0.1; its 3244
-epochs end at J ≈ 3e-4, 55× the paper's 5.7e-6, on our normalised data.
+stops early when no damping decreases J (the script prints the J it reached; the fit time is
+table (c) of ``python benchmarks/bench_controller.py``). ``"gd"``: the paper's steepest descent
+on the dynamic back-propagation gradient with its learning rate 0.1, which on our normalised
+data ends far above the paper's J = 5.7e-6 (docs/controller.md).
 """
 
 from __future__ import annotations
