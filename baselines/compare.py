@@ -37,7 +37,7 @@ for writability before any episode runs; every file is written to a temporary na
 Examples::
 
     python -m baselines.compare                      # every shipped controller, dev and test
-    python -m baselines.compare --quick              # a few scenarios, 3 episodes: results/quick
+    python -m baselines.compare --quick              # a few scenarios, 3 episodes, one RL seed
     python -m baselines.compare --policies cognitive backstepping --scenarios paper
     python -m baselines.compare --list-scenarios     # name, split and what differs
     python -m baselines.compare --readme README.md   # also refresh the README's results
@@ -61,7 +61,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from tqdm import tqdm
 
@@ -111,7 +111,12 @@ class Args:
     """At most this many episodes per scenario (its first seeds); default: every one (10, the
     exact paper episodes 1; 3 with --quick)."""
     quick: bool = False
-    """A short run: the quick scenarios, 3 episodes each, into results/quick."""
+    """A short run: the quick scenarios, 3 episodes each, each RL family's default training
+    seed only, into results/quick."""
+    rl_seeds: Literal["all", "default"] | None = None
+    """Training seeds each RL policy runs: all (every shipped seed) or default (the one
+    make_policy loads, baselines.rl.policy.default_train_seed); default: all (default with
+    --quick)."""
     workers: int | None = None
     """Worker processes; default os.cpu_count(); 1 runs everything in this process."""
     out: str | None = None
@@ -185,16 +190,23 @@ def command_line(args: Args) -> str:
         parts.append("--scenarios " + " ".join(args.scenarios))
     if args.episodes is not None:
         parts.append(f"--episodes {args.episodes}")
+    if args.rl_seeds is not None:
+        parts.append(f"--rl-seeds {args.rl_seeds}")
     return " ".join(parts)
 
 
 def make_jobs(
-    policies: tuple[str, ...], scenarios: tuple[str, ...], episodes: int | None, figures: bool
+    policies: tuple[str, ...],
+    scenarios: tuple[str, ...],
+    episodes: int | None,
+    figures: bool,
+    default_seed_only: bool = False,
 ) -> list[Job]:
     """Every (policy, scenario, training seed, episode seed) of the run, scenario by scenario.
 
     The figures keep the exact paper episodes of each RL policy's default training seed (the
-    one ``make_policy`` loads, ``baselines.rl.policy.default_train_seed``).
+    one ``make_policy`` loads, ``baselines.rl.policy.default_train_seed``); with
+    ``default_seed_only`` that seed is the only one that runs.
     """
     jobs = []
     for name in scenarios:
@@ -208,6 +220,8 @@ def make_jobs(
                 from baselines.rl.policy import default_train_seed
 
                 drawn = default_train_seed(policy.split("-")[0], model_id)
+            if default_seed_only and drawn is not None:
+                train_seeds = [drawn]
             for train_seed in train_seeds:
                 keep = figures and spec.exact and train_seed == drawn
                 jobs += [Job(policy, name, e, train_seed, keep) for e in seeds]
@@ -350,7 +364,10 @@ def main(args: Args) -> dict[str, Any]:
     if args.readme is not None:
         report.readme_markers(Path(args.readme))
     out = check_writable(args.out or (QUICK_OUT if args.quick else "results"))
-    jobs = make_jobs(policies, scenarios, episodes, args.figures)
+    rl_seeds = args.rl_seeds or ("default" if args.quick else "all")
+    if rl_seeds not in ("all", "default"):
+        raise ValueError(f"rl_seeds must be 'all' or 'default', got {rl_seeds!r}")
+    jobs = make_jobs(policies, scenarios, episodes, args.figures, rl_seeds == "default")
     for policy, ids in skipped.items():
         print(f"skipping {policy}: no shipped model trained on {', '.join(ids)}", file=sys.stderr)
     kept = cache.EpisodeCache(out / cache.CACHE_FILE, cache.code_hash(), read=args.reuse)

@@ -295,6 +295,35 @@ def test_rl_rows_rerun_alone(tmp_path: Path) -> None:
         assert row["replanned_mse_x"] == ""  # RL policies follow the env's reference
 
 
+def test_rl_seeds_default_runs_only_the_seed_make_policy_loads() -> None:
+    names = [p for p in compare.POLICY_GROUPS["rl"] if not jobs.missing_models(p, ("square",))]
+    if not names:
+        pytest.skip("no RL model shipped")
+    policies = ("backstepping", *names)
+    every = compare.make_jobs(policies, ("square",), 2, figures=False)
+    default = compare.make_jobs(policies, ("square",), 2, figures=False, default_seed_only=True)
+    for policy in names:
+        model_id = jobs.trained_on(policy, SCENARIOS["square"])
+        assert model_id is not None
+        chosen = rl.default_train_seed(policy.split("-")[0], model_id)
+        seeds = {j.train_seed for j in default if j.policy == policy}
+        assert seeds == {chosen}
+        assert {j.train_seed for j in every if j.policy == policy} == set(
+            jobs.policy_train_seeds(policy, model_id)
+        )
+    # The scripted policies are untouched, and every default-seed job is one of the full run's.
+    assert [j for j in default if j.policy == "backstepping"] == [
+        j for j in every if j.policy == "backstepping"
+    ]
+    assert set(default) <= set(every)
+    assert parse_args(["--rl-seeds", "default"]).rl_seeds == "default"
+    assert parse_args([]).rl_seeds is None
+    assert compare.command_line(parse_args(["--quick"])) == "python -m baselines.compare --quick"
+    assert compare.command_line(parse_args(["--rl-seeds", "default"])).endswith(
+        "--rl-seeds default"
+    )
+
+
 def test_bad_input_is_refused_before_anything_runs(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
