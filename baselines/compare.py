@@ -22,13 +22,13 @@ bar, and writes into ``--out`` (default ``results/``; ``results/quick/`` with ``
 * ``cache/episodes.jsonl``: every finished episode's results (:mod:`baselines.comparison.cache`),
   not committed (the folder ignores itself).
 
-**Reuse.** A rerun into the same folder reuses each finished episode whose inputs are unchanged:
-the same job and the same fingerprint (the code an episode's numbers depend on, the library
-versions and, for an RL policy, the model's files), and runs the others; the exact paper
-episodes of the figures always run. The files are byte for byte those of a fresh run, but for
-``timing.md``, whose times are those of the run that computed each episode; ``--no-reuse`` runs
-every episode (and rewrites the cache). The README's timing line is set only by a run that
-reused nothing.
+**Reuse.** A rerun into the same folder reuses each finished episode whose inputs are unchanged: the
+same job and the same fingerprint (the code an episode's numbers depend on, the library versions
+and, for an RL policy, the model's files), and runs the others; the exact paper episodes of the
+figures are reused with their recorded arrays (``cache/arrays/``). The files are byte for byte those
+of a fresh run, but for ``timing.md``, whose times are those of the run that computed each episode;
+``--no-reuse`` runs every episode (and rewrites the cache). The README's timing line is set only by
+a run that reused nothing.
 
 The same command gives byte-identical ``table.md``, ``episodes.csv``, ``summary.json`` and
 figures (for the same library versions), whatever ``--workers``. The output directory is checked
@@ -221,7 +221,7 @@ def make_jobs(
 
                 drawn = default_train_seed(policy.split("-")[0], model_id)
             if default_seed_only and drawn is not None:
-                train_seeds = [drawn]
+                train_seeds = (drawn,)
             for train_seed in train_seeds:
                 keep = figures and spec.exact and train_seed == drawn
                 jobs += [Job(policy, name, e, train_seed, keep) for e in seeds]
@@ -267,14 +267,14 @@ def reuse_or_run(
 ) -> tuple[list[JobResult], int]:
     """The results of ``jobs`` (in their order) and how many came from ``kept``.
 
-    A job whose key and fingerprint match an entry of ``kept`` is reused, unless it keeps its
-    episode for the figures; the others run (``workers`` at most, one per job) and are kept,
-    the cache file being rewritten every :data:`CHECKPOINT_S` and at the end (also when a job
-    fails or the run is interrupted).
+    A job whose key and fingerprint match an entry of ``kept`` is reused (one that keeps its episode
+    for the figures only with its kept arrays); the others run (``workers`` at most, one per job)
+    and are kept, the cache file being rewritten every :data:`CHECKPOINT_S` and at the end (also
+    when a job fails or the run is interrupted).
     """
     fingerprint = cache.Fingerprints(kept.code)
     prints = {cache.key(job): fingerprint(job) for job in jobs}
-    found = [None if j.keep_episode else kept.get(j, prints[cache.key(j)]) for j in jobs]
+    found = [kept.get(j, prints[cache.key(j)]) for j in jobs]
     todo = [job for job, result in zip(jobs, found, strict=True) if result is None]
     written = time.monotonic()
 

@@ -57,7 +57,7 @@ def _files(out: Path) -> dict[str, bytes]:
     return {name: (out / name).read_bytes() for name in DETERMINISTIC_FILES}
 
 
-def test_rerun_reuses_all_but_the_figure_episodes_and_writes_the_same_bytes(
+def test_rerun_reuses_every_episode_and_writes_the_same_bytes(
     tmp_path: Path, ran: list[Job]
 ) -> None:
     options: dict[str, Any] = {
@@ -69,21 +69,60 @@ def test_rerun_reuses_all_but_the_figure_episodes_and_writes_the_same_bytes(
     fresh = _files(tmp_path)
     figures = {p.name: p.read_bytes() for p in (tmp_path / "figures").glob("*.png")}
     assert first["reused"] == 0 and first["ran"] == len(ran) == 6
+    arrays = sorted((tmp_path / "cache" / cache.ARRAYS_DIR).glob("*.npz"))
+    assert len(arrays) == 2  # the two exact paper episodes drawn in the figures
     ran.clear()
     again = _run(tmp_path, **options)
-    # The exact paper episodes feed the figures: they run; every other episode is reused.
+    # Every episode is reused, the figure episodes with their recorded arrays.
+    assert ran == [] and (again["ran"], again["reused"]) == (0, 6)
+    assert _files(tmp_path) == fresh
+    assert {p.name: p.read_bytes() for p in (tmp_path / "figures").glob("*.png")} == figures
+    timing = (tmp_path / "timing.md").read_text()
+    assert "0 episode(s) ran, 6 reused from cache/episodes.jsonl" in timing
+    assert "are those of the run that computed them" in timing
+    assert (tmp_path / "cache" / ".gitignore").read_text().endswith("*\n")
+    assert not list(tmp_path.rglob("*.tmp"))
+
+    # A damaged or missing array file: that figure episode runs again, and the figures and
+    # files are still those of the fresh run.
+    arrays[0].write_bytes(b"not an npz")
+    arrays[1].unlink()
+    ran.clear()
+    third = _run(tmp_path, **options)
     assert sorted((j.policy, j.scenario) for j in ran) == [
         ("backstepping", "square-paper"),
         ("cognitive", "square-paper"),
     ]
-    assert (again["ran"], again["reused"]) == (2, 4)
+    assert (third["ran"], third["reused"]) == (2, 4)
     assert _files(tmp_path) == fresh
     assert {p.name: p.read_bytes() for p in (tmp_path / "figures").glob("*.png")} == figures
-    timing = (tmp_path / "timing.md").read_text()
-    assert "2 episode(s) ran, 4 reused from cache/episodes.jsonl" in timing
-    assert "are those of the run that computed them" in timing
-    assert (tmp_path / "cache" / ".gitignore").read_text().endswith("*\n")
-    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_arrays_read_back_exactly_and_unkept_ones_are_deleted(tmp_path: Path) -> None:
+    job = Job("backstepping", "square-paper", 1, None, keep_episode=True)
+    result = compare.run_job(job)
+    assert result.episode is not None
+    path = tmp_path / cache.CACHE_FILE
+    kept = cache.EpisodeCache(path, "code-1")
+    assert kept.put(result, "print")
+    kept.write()
+    back = cache.EpisodeCache(path, "code-1").get(job, "print")
+    assert back is not None and back.episode is not None
+    for field in ("time", "pose", "reference_pose", "torque", "velocity", "clearance", "actions"):
+        original, restored = getattr(result.episode, field), getattr(back.episode, field)
+        assert restored.dtype == original.dtype
+        assert restored.tobytes() == original.tobytes()
+    assert back.episode.collided.dtype == np.bool_
+    assert back.episode.terminated is result.episode.terminated
+    assert back.episode.truncated is result.episode.truncated
+    # Another fingerprint finds no arrays; a user's file in the folder is never deleted.
+    assert cache.EpisodeCache(path, "code-1").get(job, "other") is None
+    mine = kept.arrays / "notes.txt"
+    mine.write_text("a user's file")
+    fresh = cache.EpisodeCache(path, "code-1", read=False)
+    fresh.write()  # keeps no entry: the episode's arrays go, the user's file stays
+    assert not list(kept.arrays.glob("*.npz"))
+    assert mine.read_text() == "a user's file"
 
 
 def test_no_reuse_runs_every_episode_and_rewrites_the_cache(

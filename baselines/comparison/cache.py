@@ -2,8 +2,10 @@
 
 ``python -m baselines.compare`` keeps every episode's :class:`~baselines.comparison.jobs.JobResult`
 (all of it but the recorded arrays) in ``<out>/cache/episodes.jsonl`` and, on the next run into
-the same folder, reuses each one whose job and fingerprint match, unless ``--no-reuse``. Jobs
-that keep their episode for the figures always run: the arrays are not kept.
+the same folder, reuses each one whose job and fingerprint match, unless ``--no-reuse``. The
+jobs that keep their episode for the figures also keep its arrays, in
+``<out>/cache/arrays/<digest>.npz`` (the entry names the file): they are reused only when that
+file is there and reads back, so a rerun draws the same figures without running them.
 
 **Fingerprint** of a job (:class:`Fingerprints`): a SHA-256 over
 
@@ -18,11 +20,14 @@ Any change to the code reruns every episode once; a new model reruns only the jo
 
 **File.** One JSON object a line: first a header (:data:`FORMAT`, :data:`VERSION` and the code
 hash), then one entry per job: its key (policy, scenario, episode seed, training seed), its
-fingerprint and the result's fields. Floats are written as Python's ``repr`` (NaN and infinities
-as ``NaN``/``Infinity``), so they read back bit for bit; a result that would not read back
-exactly is not kept. The file is rewritten whole, to a temporary name then renamed, during the
-run (so that an interrupted run leaves the episodes it finished) and at its end; a file that is
-not ours or does not parse is reported and ignored, never deleted (the next write replaces it).
+fingerprint, the result's fields and, for a figure episode, ``arrays``: the name of its array file
+(``numpy.savez`` of the :class:`~gym_cnc.evaluation.Episode` fields and the followed reference,
+written before the entry, to a temporary name then renamed; the arrays of entries no longer kept are
+deleted when the file is written). Floats are written as Python's ``repr`` (NaN and infinities as
+``NaN``/``Infinity``), so they read back bit for bit; a result that would not read back exactly is
+not kept. The file is rewritten whole, to a temporary name then renamed, during the run (so that an
+interrupted run leaves the episodes it finished) and at its end; a file that is not ours or does not
+parse is reported and ignored, never deleted (the next write replaces it).
 """
 
 from __future__ import annotations
@@ -32,14 +37,18 @@ import hashlib
 import importlib.metadata
 import json
 import platform
+import re
 import warnings
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from baselines import files
 from baselines.comparison.jobs import Job, JobResult, rl_algo, trained_on
 from baselines.comparison.scenarios import SCENARIOS
+from gym_cnc.evaluation import Episode
 
 FORMAT = "gym-cnc comparison episode cache"
 VERSION = 1
@@ -80,6 +89,10 @@ LIBRARIES = (
 # The JobResult fields kept: all but the job (the entry's key) and the recorded arrays.
 UNKEPT = ("job", "episode", "followed")
 Key = tuple[str, str, int, int | None]
+# The folder of the figure episodes' arrays, beside the cache file, and their file names.
+ARRAYS_DIR = "arrays"
+_ARRAYS_NAME = re.compile(r"[0-9a-f]{32}\.npz")
+_EPISODE_FLAGS = ("terminated", "truncated")
 
 
 def versions() -> dict[str, str]:
@@ -191,6 +204,38 @@ def _restore(job: Job, fields: dict[str, Any]) -> JobResult:
     return JobResult(job=job, **values)
 
 
+def arrays_name(job: Job, fingerprint: str) -> str:
+    """The file name of ``job``'s figure-episode arrays under ``fingerprint``."""
+    digest = hashlib.sha256(f"{key(job)!r}\0{fingerprint}".encode()).hexdigest()
+    return f"{digest[:32]}.npz"
+
+
+def save_arrays(path: Path, episode: Episode, followed: np.ndarray | None) -> None:
+    """Write the episode's arrays (and the followed reference, if any) to ``path`` atomically."""
+    arrays: dict[str, np.ndarray] = {}
+    for field in dataclasses.fields(Episode):
+        value = getattr(episode, field.name)
+        arrays[field.name] = np.asarray(value)
+    if followed is not None:
+        arrays["followed"] = np.asarray(followed)
+    with files.atomic_path(path) as temporary, temporary.open("wb") as handle:
+        np.savez(handle, allow_pickle=False, **arrays)
+
+
+def load_arrays(path: Path) -> tuple[Episode, np.ndarray | None]:
+    """The episode and followed reference of :func:`save_arrays`.
+
+    Raises:
+        OSError, ValueError, KeyError: a missing, unreadable or foreign file.
+    """
+    with np.load(path, allow_pickle=False) as data:
+        values = {field.name: data[field.name] for field in dataclasses.fields(Episode)}
+        followed = data["followed"] if "followed" in data.files else None
+    for flag in _EPISODE_FLAGS:
+        values[flag] = bool(values[flag])
+    return Episode(**values), followed
+
+
 def _line(entry: dict[str, Any]) -> str:
     return json.dumps(entry, ensure_ascii=False, separators=(",", ":"))
 
@@ -231,6 +276,7 @@ def _entries(path: Path) -> tuple[str, Iterator[dict[str, Any]]]:
                 or not isinstance(entry.get("fingerprint"), str)
                 or not isinstance(entry.get("result"), dict)
                 or set(entry["result"]) != fields
+                or not isinstance(entry.get("arrays"), str | None)
             ):
                 raise CorruptCache(f"line {number} is no entry of this version")
             yield entry
@@ -251,6 +297,7 @@ class EpisodeCache:
     def __init__(self, path: Path, code: str, read: bool = True) -> None:
         self.path = path
         self.code = code
+        self.arrays = path.parent / ARRAYS_DIR
         self.entries: dict[Key, dict[str, Any]] = {}
         if read and path.is_file():
             self._read()
@@ -277,11 +324,24 @@ class EpisodeCache:
             )
 
     def get(self, job: Job, fingerprint: str) -> JobResult | None:
-        """The kept result of ``job`` if its fingerprint matches; None otherwise."""
+        """The kept result of ``job`` if its fingerprint matches; None otherwise.
+
+        A job that keeps its episode is reused only with its arrays (read back whole).
+        """
         entry = self.entries.get(key(job))
         if entry is None or entry["fingerprint"] != fingerprint:
             return None
-        return _restore(job, entry["result"])
+        result = _restore(job, entry["result"])
+        if not job.keep_episode:
+            return result
+        name = entry.get("arrays")
+        if name is None or name != arrays_name(job, fingerprint):
+            return None
+        try:
+            episode, followed = load_arrays(self.arrays / name)
+        except (OSError, ValueError, KeyError, TypeError):
+            return None  # missing or damaged: the job runs again and rewrites it
+        return dataclasses.replace(result, episode=episode, followed=followed)
 
     def put(self, result: JobResult, fingerprint: str) -> bool:
         """Keep ``result``; False (and nothing kept) if it would not read back exactly."""
@@ -293,6 +353,13 @@ class EpisodeCache:
         restored = _restore(result.job, back["result"])
         if any(repr(getattr(restored, n)) != repr(getattr(result, n)) for n in _kept_fields()):
             return False
+        if result.episode is not None:
+            name = arrays_name(result.job, fingerprint)
+            try:
+                save_arrays(self.arrays / name, result.episode, result.followed)
+            except OSError:
+                return False
+            back["arrays"] = name
         self.entries[key(result.job)] = back
         return True
 
@@ -302,8 +369,18 @@ class EpisodeCache:
         ordered = sorted(self.entries.items(), key=lambda item: repr(item[0]))
         lines = [_line(header), *(_line(entry) for _, entry in ordered)]
         files.write_text(self.path, "\n".join(lines) + "\n")
+        self._delete_unkept_arrays()
         # Not a result to commit (as pytest does for its cache folder).
         ignore = self.path.parent / ".gitignore"
         if not ignore.exists():
             files.write_text(ignore, "# written by python -m baselines.compare\n*\n")
         return self.path
+
+    def _delete_unkept_arrays(self) -> None:
+        """Delete the array files (ours by their names) that no kept entry names."""
+        if not self.arrays.is_dir():
+            return
+        named = {entry.get("arrays") for entry in self.entries.values()}
+        for path in self.arrays.iterdir():
+            if _ARRAYS_NAME.fullmatch(path.name) and path.name not in named and path.is_file():
+                path.unlink(missing_ok=True)
