@@ -53,6 +53,15 @@ def _families(models_dir: Path, name: str) -> dict[tuple[str, str], dict[int, Pa
     return {k: dict(sorted(v.items())) for k, v in sorted(out.items())}
 
 
+def _steps_label(steps: float, _position: object = None) -> str:
+    """A step count as a tick label: 3 k, 30 k, 1 M."""
+    if steps >= 1e6:
+        return f"{steps / 1e6:g} M"
+    if steps >= 1e3:
+        return f"{steps / 1e3:g} k"
+    return f"{steps:g}"
+
+
 def plot_curves(out: Path, panels: dict[str, dict[str, list[tuple[Path, bool]]]]) -> list[Path]:
     """Draw learning curves into ``out`` (PNG): one column per panel, two rows.
 
@@ -72,6 +81,7 @@ def plot_curves(out: Path, panels: dict[str, dict[str, list[tuple[Path, bool]]]]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     from gym_cnc.figures import save_figure
 
@@ -97,6 +107,14 @@ def plot_curves(out: Path, panels: dict[str, dict[str, list[tuple[Path, bool]]]]
                         "x",
                         color=COLOURS[algo],
                     )
+        for ax in (top, bottom):
+            # Step labels at 1 and 3 per decade, no minor labels: those of a log axis spanning
+            # about a decade run into each other.
+            ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 3.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.yaxis.set_minor_formatter(NullFormatter())
+        top.plot([], [], "x", color="0.4", label="collided")  # what the crosses mean
         top.set_title(title, fontsize=9)
         top.set_ylabel("MSE x + y [m²]")
         bottom.set_ylabel("MSE θ [rad²]")
