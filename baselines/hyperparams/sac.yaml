@@ -44,23 +44,35 @@ default:
 # The obstacle ids: from scratch (as PPO), trained without ending the episode on contact (the
 # collision term, -10 per step in contact, still applies), so that a collision is a cost to
 # reduce by steering around rather than an episode end to flee. Evaluation uses the dev
-# scenarios, which do terminate. 15 k steps is what the time allowed, not enough: seed 0
-# (`python -m baselines.rl.sweep --algos sac --envs gym_cnc/LemniscateObstacle-v0
-# gym_cnc/SquareObstacle-v0 --seeds 0 --ship`) on LemniscateObstacle-v0 was clean only at
-# 4 k-6 k and 10 k steps (best: MSE 0.053, 0.021, 0.078 at 10 k) and collided in 2 of its 6
-# dev episodes at 8 k, 12 k and 14 k; on SquareObstacle-v0 not one evaluation up to 15 k was
-# clean (shipped: 10 k steps, MSE 0.013, 0.022, 0.12, 2 of 6 episodes collided). Warm starts
-# from the same seed's run without the obstacle (init_from, zero_unseen, prefill 2000,
-# learning_starts 0, lr 1e-4, 6 k steps, evaluated every 1 k) were no better: on
+# scenarios, which do terminate.
+#
+# SquareObstacle-v0: 40 k steps. 15 k, what the first sweep's session allowed, were not enough:
+# seed 0 had no clean dev evaluation up to 15 k (shipped then: 10 k steps, MSE 0.013, 0.022,
+# 0.12, 2 of 6 dev episodes collided) and seeds 1 and 2 kept clean evaluations off the path
+# (MSE x 0.18 and 0.12). The same seeds run to 40 k (`python -m baselines.rl.sweep --algos sac
+# --envs gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4 --runs-dir runs --ship` with this file;
+# a run is deterministic, so its first 15 k steps are the 15 k run's) kept clean dev
+# evaluations at 18 k, 24 k, 40 k, 26 k and 14 k steps (seeds 0-4) with MSE x 0.002-0.012,
+# y 0.0067-0.015, θ 0.072-0.17 (seed 4's best is still its 14 k one).
+#
+# LemniscateObstacle-v0: still 15 k, not enough either: seed 0 (`python -m baselines.rl.sweep
+# --algos sac --envs gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 --ship`)
+# was clean only at 4 k-6 k and 10 k steps (best: MSE 0.053, 0.021, 0.078 at 10 k) and
+# collided in 2 of its 6 dev episodes at 8 k, 12 k and 14 k; seed 1 was clean only at 4 k
+# steps (MSE 0.097, 0.41, 0.14: shipped, as failures rank first) and failed 1 to 4 of 6 later.
+# A 40 k run of seed 0 kept a clean evaluation at 38 k (MSE 0.005, 0.011, 0.019); the other
+# seeds' 40 k runs were not finished, so the shipped models are still the 15 k ones.
+#
+# Warm starts from the same seed's run without the obstacle (init_from, zero_unseen, prefill
+# 2000, learning_starts 0, lr 1e-4, 6 k steps, evaluated every 1 k) were no better: on
 # LemniscateObstacle-v0 it failed 5 of 6 dev episodes at 1 k and was clean from 3 k with θ MSE
 # 0.10-0.53 (at 5 k: 0.011, 0.020, 0.13); on SquareObstacle-v0 it failed at least 3 of 6 dev
-# episodes in every evaluation. Seed 1 on LemniscateObstacle-v0 was clean only at 4 k steps
-# (MSE 0.097, 0.41, 0.14: shipped, as failures rank first) and failed 1 to 4 of 6 later.
+# episodes in every evaluation.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 15000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
-  timesteps: 15000
+  timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
 # RandomTracking-v0 is not retrained in velocity mode yet: this section reproduces the shipped

@@ -3,8 +3,9 @@
 # Why these values (every check was scored on the dev scenarios that train.py evaluates on,
 # eval_on: dev, never on a test one):
 # - The same action mode, budget, networks, learning rate, horizon and selection rule as
-#   sac.yaml (velocity mode, 12 k steps on the paths without obstacle, 15 k from scratch and
-#   without collision termination on the obstacle paths, keep: best on dev), so that the two
+#   sac.yaml (velocity mode, 12 k steps on the paths without obstacle; from scratch and
+#   without collision termination on the obstacle paths, 40 k steps on SquareObstacle-v0 and
+#   15 k on LemniscateObstacle-v0; keep: best on dev), so that the two
 #   off-policy methods differ only in the algorithm. These values were chosen for SAC, not
 #   tuned for TD3.
 # - action_noise_std 0.1 in normalised units: in velocity mode (gym_cnc/actions.py) that is a
@@ -39,17 +40,27 @@ default:
 #
 # The obstacle ids: as sac.yaml, from scratch and without ending the training episode on
 # contact (the collision term, -10 per step in contact, still applies); the dev scenarios that
-# choose the kept evaluation do terminate. 15 k steps are not enough for TD3 either. The
-# sweep's seeds 0-4 kept, on LemniscateObstacle-v0: four clean evaluations with θ MSE
-# 0.17-0.44 (x, y 0.012-0.076), and seed 1 a clean one at 2 k steps that does not track (θ
-# 3.1: the rule ranks any clean evaluation above one with a collision); on SquareObstacle-v0:
-# seed 3 clean with θ 0.19, seeds 1, 2 and 4 clean but off the path (θ 0.43-3.5), seed 0 with
-# a collision in 2 of 6 dev episodes (no evaluation of that run was clean).
+# choose the kept evaluation do terminate.
+#
+# SquareObstacle-v0: 40 k steps, as for SAC. The 15 k sweep kept seed 3 clean with θ MSE 0.19,
+# seeds 1, 2 and 4 clean but off the path (θ 0.43-3.5) and seed 0 with a collision in 2 of 6
+# dev episodes (no evaluation of that run was clean). Run to 40 k (`python -m
+# baselines.rl.sweep --algos td3 --envs gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4 --runs-dir
+# runs --ship` with this file; the first 15 k steps are the 15 k run's), seeds 0, 3 and 4 kept
+# clean dev evaluations at 40 k, 26 k and 34 k steps (MSE x 0.0034-0.019, y 0.0052-0.024,
+# θ 0.051-0.14); seeds 1 and 2 kept the same evaluations as before (2 k and 8 k, θ 3.5 and
+# 3.2): every later evaluation of seed 1 left the arena in all 6 dev episodes, and seed 2's
+# failed at least one. The rule, which ranks any clean evaluation above one with a failure,
+# keeps such evaluations; a run that never learns the task needs more than a longer budget.
+#
+# LemniscateObstacle-v0: still 15 k steps. That sweep's seeds 0-4 kept four clean evaluations
+# with θ MSE 0.17-0.44 (x, y 0.012-0.076), and seed 1 a clean one at 2 k steps that does not
+# track (θ 3.1).
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 15000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
-  timesteps: 15000
+  timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
 # RandomTracking-v0 is not retrained in velocity mode yet: this section reproduces the shipped
