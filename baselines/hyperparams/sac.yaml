@@ -55,13 +55,12 @@ default:
 # evaluations at 18 k, 24 k, 40 k, 26 k and 14 k steps (seeds 0-4) with MSE x 0.002-0.012,
 # y 0.0067-0.015, θ 0.072-0.17 (seed 4's best is still its 14 k one).
 #
-# LemniscateObstacle-v0: still 15 k, not enough either: seed 0 (`python -m baselines.rl.sweep
-# --algos sac --envs gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 --ship`)
-# was clean only at 4 k-6 k and 10 k steps (best: MSE 0.053, 0.021, 0.078 at 10 k) and
-# collided in 2 of its 6 dev episodes at 8 k, 12 k and 14 k; seed 1 was clean only at 4 k
-# steps (MSE 0.097, 0.41, 0.14: shipped, as failures rank first) and failed 1 to 4 of 6 later.
-# A 40 k run of seed 0 kept a clean evaluation at 38 k (MSE 0.005, 0.011, 0.019); the other
-# seeds' 40 k runs were not finished, so the shipped models are still the 15 k ones.
+# LemniscateObstacle-v0: 40 k steps too. At 15 k seed 0 (`python -m baselines.rl.sweep --algos
+# sac --envs gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 --ship`) was clean
+# only at 4 k-6 k and 10 k steps (best: MSE 0.053, 0.021, 0.078 at 10 k) and seed 1 only at 4 k
+# (MSE 0.097, 0.41, 0.14). Run to 40 k (the same sweep command on this id), seeds 0-4 kept
+# clean dev evaluations at 38 k, 26 k, 22 k, 40 k and 36 k steps with MSE x 0.0017-0.0077,
+# y 0.0067-0.017, θ 0.014-0.042.
 #
 # Warm starts from the same seed's run without the obstacle (init_from, zero_unseen, prefill
 # 2000, learning_starts 0, lr 1e-4, 6 k steps, evaluated every 1 k) were no better: on
@@ -69,7 +68,7 @@ default:
 # 0.10-0.53 (at 5 k: 0.011, 0.020, 0.13); on SquareObstacle-v0 it failed at least 3 of 6 dev
 # episodes in every evaluation.
 gym_cnc/LemniscateObstacle-v0:
-  timesteps: 15000
+  timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
