@@ -13,6 +13,8 @@ The registry maps a name to a factory ``(env, **options) -> policy``; every poli
   into any obstacle on it);
 * ``nmpc``: nonlinear model-predictive control on the nominal robot, with the obstacles as
   constraints (``baselines.mpc.nmpc``, CasADi and IPOPT);
+* ``nmpc-adaptive``: ``nmpc`` predicting with the robot's acceleration per torque estimated on
+  line (``NMPCOptions.gain_adaptation``); a variant, not the dev split's choice;
 * ``oracle``: the achievable limit, open-loop torques optimised in hindsight for the whole
   episode with the true robot and disturbance (``baselines.mpc.oracle``); not a controller;
 * ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
@@ -47,6 +49,7 @@ SCRIPTED: tuple[str, ...] = (
     "cognitive-literal",
     "backstepping",
     "nmpc",
+    "nmpc-adaptive",
 )
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
@@ -84,6 +87,13 @@ def _nmpc(env: gym.Env[Any, Any], **options: Any) -> Any:
     from baselines.mpc.nmpc import NMPCPolicy
 
     return NMPCPolicy(env, options or None)
+
+
+def _nmpc_adaptive(env: gym.Env[Any, Any], **options: Any) -> Any:
+    """``nmpc`` with the on-line gain ratio estimate (``NMPCOptions.gain_adaptation``)."""
+    if "gain_adaptation" in options:
+        raise ValueError("nmpc-adaptive fixes gain_adaptation; do not pass it")
+    return _nmpc(env, **options, gain_adaptation=True)
 
 
 def _oracle(env: gym.Env[Any, Any], **options: Any) -> Any:
@@ -125,6 +135,7 @@ POLICIES: dict[str, PolicyFactory] = {
     "cognitive-literal": _cognitive_literal,
     "backstepping": _backstepping,
     "nmpc": _nmpc,
+    "nmpc-adaptive": _nmpc_adaptive,
     **{algo: _rl(algo) for algo in ALGOS},
     **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }

@@ -75,6 +75,16 @@ class NMPCOptions:
             detour starts (turn left first, turn right first) and keeps the cheapest solution;
             0 turns them off.
         detour_turn: the differential normalised torque of the detour starts.
+        gain_adaptation: estimate, from the measured (v, omega) of each period, how much of the
+            nominal robot's acceleration per torque the real robot shows (one ratio per axis,
+            :class:`GainEstimate`), and predict with it; False predicts with the nominal robot.
+        adaptation_prior: weight of the nominal ratio 1 in that estimate, in periods of full
+            torque on the axis (see :class:`GainEstimate`), > 0. The default 1e-3 weighs as
+            much as one period at 3 % of the torque limit: tracking at the paper's speeds
+            asks ~1.5 % on the linear axis (0.18 m/s from rest in one period), far more on
+            the turning one.
+        adaptation_forgetting: the estimate's forgetting factor per period, in (0, 1]; the
+            default 1 forgets nothing (a robot's mass does not change within an episode).
     """
 
     horizon: int = 10
@@ -88,6 +98,9 @@ class NMPCOptions:
     max_iter: int = 100
     detour_range: float = 0.3
     detour_turn: float = 0.2
+    gain_adaptation: bool = False
+    adaptation_prior: float = 1e-3
+    adaptation_forgetting: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("horizon", "max_iter"):
@@ -106,8 +119,18 @@ class NMPCOptions:
         ):
             value = model.option_number("NMPCOptions", name, getattr(self, name))
             object.__setattr__(self, name, value)
-        sharpness = model.option_number("NMPCOptions", "sharpness", self.sharpness, strict=True)
-        object.__setattr__(self, "sharpness", sharpness)
+        for name in ("sharpness", "adaptation_prior", "adaptation_forgetting"):
+            value = model.option_number("NMPCOptions", name, getattr(self, name), strict=True)
+            object.__setattr__(self, name, value)
+        if self.adaptation_forgetting > 1.0:
+            raise ValueError(
+                "NMPCOptions.adaptation_forgetting must be in (0, 1], "
+                f"got {self.adaptation_forgetting!r}"
+            )
+        if not isinstance(self.gain_adaptation, bool):
+            raise TypeError(
+                f"NMPCOptions.gain_adaptation must be a bool, got {self.gain_adaptation!r}"
+            )
 
 
 def ipopt_options(max_iter: int) -> dict[str, Any]:
@@ -126,6 +149,66 @@ def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
     mode = ActionMode("velocity")
     _, effort = mode.torques((0.0, 0.0), velocity, task.robot, task.robot, task.control_dt)
     return np.asarray(effort, dtype=np.float32)
+
+
+class GainEstimate:
+    """How much of the nominal robot's acceleration per torque the real robot shows, per axis.
+
+    With the torque held over a period, eq. 3 changes v by ``linear_gain (tau_L + tau_R) dt``
+    and omega by ``angular_gain (tau_R - tau_L) dt``. For period k let x_k be that change on
+    the nominal robot and y_k the measured one. The estimate of the ratio on each axis is the
+    least-squares one with forgetting λ and a prior at 1 (the nominal robot),
+
+        rho = (w_0 + Σ_k λ^(K-k) x_k y_k / s²) / (w_0 + Σ_k λ^(K-k) x_k² / s²),
+
+    where s is the change at full torque on both wheels over one period on that axis, so that
+    w_0 counts periods of full torque. It is clipped to [0.5, 2]. A robot 20 % lighter than
+    the nominal (mass and inertia × 0.8) has rho = 1.25 on both axes; an unmodelled
+    acceleration that does not scale with the torque (the ``"torque"`` disturbance) biases it.
+    """
+
+    LOW, HIGH = 0.5, 2.0
+
+    def __init__(self, task: Task, prior: float, forgetting: float) -> None:
+        robot = task.robot
+        limit, dt = robot.torque_limit, task.control_dt
+        self.gains = (robot.linear_gain * dt, robot.angular_gain * dt)
+        self.scales = (2.0 * limit * self.gains[0], 2.0 * limit * self.gains[1])
+        self.prior = prior
+        self.forgetting = forgetting
+        self.sums = np.zeros((2, 2))  # per axis: Σ x y / s², Σ x² / s²
+
+    def update(
+        self,
+        torque: tuple[float, float],
+        before: tuple[float, float],
+        after: tuple[float, float],
+    ) -> None:
+        """Add one period: the torque applied [N·m] and (v, omega) at its start and end."""
+        nominal = (
+            self.gains[0] * (torque[0] + torque[1]),
+            self.gains[1] * (torque[1] - torque[0]),
+        )
+        for axis in range(2):
+            x = nominal[axis] / self.scales[axis]
+            y = (after[axis] - before[axis]) / self.scales[axis]
+            self.sums[axis] = self.forgetting * self.sums[axis] + (x * y, x * x)
+
+    @property
+    def ratios(self) -> tuple[float, float]:
+        """(rho_v, rho_omega), clipped to [0.5, 2]."""
+        rho = (self.prior + self.sums[:, 0]) / (self.prior + self.sums[:, 1])
+        low, high = self.LOW, self.HIGH
+        return float(np.clip(rho[0], low, high)), float(np.clip(rho[1], low, high))
+
+
+def scaled_torques(torque: tuple[Any, Any], ratios: tuple[Any, Any]) -> tuple[Any, Any]:
+    """Wheel torques whose common part is scaled by ``ratios[0]`` and differential part by
+    ``ratios[1]``: on the nominal robot they give the accelerations that ``torque`` gives on a
+    robot with those ratios (:class:`GainEstimate`)."""
+    common = 0.5 * (torque[0] + torque[1]) * ratios[0]
+    differential = 0.5 * (torque[1] - torque[0]) * ratios[1]
+    return common - differential, common + differential
 
 
 class NMPCPolicy(_TaskPolicy):
@@ -162,10 +245,11 @@ class NMPCPolicy(_TaskPolicy):
         quadrature = dynamics.Quadrature.make(task.control_dt)
         u = ca.SX.sym("u", 2 * n)
         # Parameters: the measured state (5), the reference (x, y, theta, v, omega) of samples
-        # k+1 … k+N (5 N), u_{-1} (2).
-        p = ca.SX.sym("p", 5 + 5 * n + 2)
+        # k+1 … k+N (5 N), u_{-1} (2), the gain ratios (2; 1 without gain_adaptation).
+        p = ca.SX.sym("p", 5 + 5 * n + 4)
         state: model.State = (p[0], p[1], p[2], p[3], p[4])
         previous = p[5 + 5 * n : 7 + 5 * n]
+        ratios = (p[7 + 5 * n], p[8 + 5 * n])
         halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
         keep_out = robot.footprint_radius + opt.inflation
         cost: Any = 0.0
@@ -174,7 +258,7 @@ class NMPCPolicy(_TaskPolicy):
             uj = u[2 * j : 2 * j + 2]
             state = model.period_step(
                 state,
-                (limit * uj[0], limit * uj[1]),
+                scaled_torques((limit * uj[0], limit * uj[1]), ratios),
                 0.0,
                 robot,
                 dynamics.Disturbance.off(),
@@ -212,6 +296,10 @@ class NMPCPolicy(_TaskPolicy):
         self._multipliers: dict[str, Any] = {}
         self._plan: np.ndarray | None = None  # the last successful plan, shifted per step
         self._previous = np.zeros(2)
+        self._velocity: tuple[float, float] | None = None  # (v, omega) at the last step
+        self.gains = GainEstimate(
+            task, self.options.adaptation_prior, self.options.adaptation_forgetting
+        )
         self.fallbacks = 0
         self.solve_status = []
 
@@ -264,7 +352,15 @@ class NMPCPolicy(_TaskPolicy):
         targets = np.stack(
             [ref.x[rows], ref.y[rows], ref.theta[rows], ref.v[rows], ref.omega[rows]], axis=1
         ).ravel()
-        params = np.concatenate([pose, velocity, targets, self._previous])
+        ratios = (1.0, 1.0)
+        if self.options.gain_adaptation:
+            if self._velocity is not None:
+                limit = self.task.robot.torque_limit
+                torque = (limit * self._previous[0], limit * self._previous[1])
+                self.gains.update(torque, self._velocity, velocity)
+            ratios = self.gains.ratios
+        self._velocity = velocity
+        params = np.concatenate([pose, velocity, targets, self._previous, ratios])
         solution, status = self._solve(params, self._guess, self._multipliers)
         if self._near_obstacle(pose):
             # Detour starts: the warm start alone stays in the local minimum of waiting in

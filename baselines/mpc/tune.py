@@ -47,7 +47,7 @@ DEFAULT_DOC = "docs/references.md"
 DOC_BEGIN = "<!-- nmpc-tune:begin -->"
 DOC_END = "<!-- nmpc-tune:end -->"
 PROG = "python -m baselines.mpc.tune"
-TUNED = ("horizon", "heading_weight", "velocity_weight", "inflation")
+TUNED = ("horizon", "heading_weight", "velocity_weight", "inflation", "gain_adaptation")
 KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
 
 
@@ -63,6 +63,8 @@ class Args:
     """velocity weights w_v to try"""
     inflation: tuple[float, ...] = (0.02, 0.04)
     """obstacle inflations to try [m]"""
+    gain_adaptation: tuple[bool, ...] = (False, True)
+    """the on-line gain ratio estimate (NMPCOptions.gain_adaptation) off and on"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     """dev scenarios; any other split is refused"""
     episodes: int = 3
@@ -106,6 +108,17 @@ def _settings(options: NMPCOptions) -> dict[str, Any]:
     return {name: getattr(options, name) for name in TUNED}
 
 
+def _on_off(value: bool) -> str:
+    return "on" if value else "off"
+
+
+def _shown(value: Any) -> str:
+    """One option value as the command line takes it."""
+    if isinstance(value, bool):
+        return _on_off(value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def doc_lines(record: dict[str, Any]) -> list[str]:
     """The Markdown block: the grid, every candidate's score, the choice."""
     lines = [
@@ -113,9 +126,9 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         f" {record['seeds_note']}. Ranked by failures, then mean MSE x + y [m²], then mean MSE θ"
         " [rad²] over the completed episodes.",
         "",
-        "| rank | horizon N | w_θ | w_v | inflation [m] | failures | MSE x + y | MSE θ |"
-        " fallbacks | median compute [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| rank | horizon N | w_θ | w_v | inflation [m] | gain adaptation | failures | MSE x + y |"
+        " MSE θ | fallbacks | median compute [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ranked = sorted(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
     for rank, c in enumerate(ranked, 1):
@@ -123,14 +136,17 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         f, xy, th = c["score"]
         lines.append(
             f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['velocity_weight']:g} | "
-            f"{s['inflation']:g} | {f} | "
+            f"{s['inflation']:g} | {_on_off(s['gain_adaptation'])} | {f} | "
             f"{xy:.3g} | {th:.3g} | {c['fallbacks']} | {1e3 * c['median_compute_s']:.0f} |"
         )
     chosen = record["chosen"]
     lines += [
         "",
         "Chosen (the `NMPCOptions` defaults): "
-        + ", ".join(f"{k} = {v:g}" for k, v in chosen.items())
+        + ", ".join(
+            f"{k} = {_on_off(v) if isinstance(v, bool) else format(v, 'g')}"
+            for k, v in chosen.items()
+        )
         + ".",
     ]
     return lines
@@ -203,7 +219,7 @@ def command_line(args: Args) -> str:
     for name in (*TUNED, "scenarios"):
         value: Sequence[Any] = getattr(args, name)
         if tuple(value) != tuple(getattr(default, name)):
-            shown = " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
+            shown = " ".join(_shown(v) for v in value)
             parts.append(f"--{name.replace('_', '-')} {shown}")
     if args.episodes != default.episodes:
         parts.append(f"--episodes {args.episodes}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -47,6 +48,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
         heading_weight=(0.1,),
         velocity_weight=(1.0,),
         inflation=(0.03,),
+        gain_adaptation=(True,),
         scenarios=("dev-square-obstacle-early",),
         episodes=1,
         workers=1,
@@ -63,3 +65,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
     assert lines[0] == "before" and lines[-2] == "after"
     assert lines[2 : lines.index(tune.DOC_END)] == tune.doc_lines(record)
     assert "--horizon 4 6" in record["command"]
+    assert "--gain-adaptation on" in record["command"]
+    assert tune.parse_args(record["command"].split()[3:]) == dataclasses.replace(
+        args, out=tune.DEFAULT_OUT, doc=tune.DEFAULT_DOC, workers=None, progress=True
+    )

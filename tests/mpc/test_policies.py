@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401  (registers the ids)
-from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
+from baselines.mpc.nmpc import GainEstimate, NMPCOptions, NMPCPolicy, scaled_torques
 from baselines.mpc.oracle import OracleOptions, OraclePolicy
 from baselines.policies import make_policy
+from gym_cnc.dynamics import RobotParams
 from gym_cnc.evaluation import metrics, rollout
 
 
@@ -44,6 +45,10 @@ def _completed(m: dict[str, float]) -> bool:
         ("sharpness", 0.0),
         ("effort_weight", "1"),
         ("max_iter", 0),
+        ("gain_adaptation", 1),
+        ("adaptation_prior", 0.0),
+        ("adaptation_forgetting", 0.0),
+        ("adaptation_forgetting", 1.5),
     ],
 )
 def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
@@ -103,6 +108,72 @@ def test_nmpc_falls_back_when_ipopt_fails() -> None:
             action, _ = policy.predict(obs)
         assert np.all(np.abs(action) <= 1.0)
     assert policy.fallbacks == len(policy.solve_status)
+
+
+def _task(env_id: str, **kwargs: Any) -> Any:
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    return env.unwrapped.task  # type: ignore[attr-defined]
+
+
+def test_gain_estimate_recovers_a_lighter_robot() -> None:
+    task = _task("gym_cnc/Square-v0")
+    light = task.robot.scaled(0.8)
+    options = NMPCOptions()
+    estimate = GainEstimate(task, options.adaptation_prior, options.adaptation_forgetting)
+    assert estimate.ratios == (1.0, 1.0)  # nothing seen: the nominal robot
+    rng = np.random.default_rng(0)
+    dt = task.control_dt
+    for _ in range(20):
+        torque = tuple(task.robot.torque_limit * rng.uniform(-0.2, 0.2, 2))
+        before = tuple(rng.uniform(-0.2, 0.2, 2))
+        after = (
+            before[0] + light.linear_gain * (torque[0] + torque[1]) * dt,
+            before[1] + light.angular_gain * (torque[1] - torque[0]) * dt,
+        )
+        estimate.update(torque, before, after)  # type: ignore[arg-type]
+    # 20 periods of up to a fifth of the torque limit against the prior: close to the true
+    # 1.25, and pulled towards 1 by the prior only.
+    for ratio in estimate.ratios:
+        assert 1.24 < ratio < 1.25
+
+
+def test_gain_estimate_is_clipped_and_scaled_torques_match_the_ratios() -> None:
+    task = _task("gym_cnc/Square-v0")
+    estimate = GainEstimate(task, prior=0.1, forgetting=1.0)
+    limit = task.robot.torque_limit
+    for _ in range(5):  # ten times the nominal response, and the wrong way on omega
+        torque = (0.1 * limit, 0.3 * limit)
+        nominal = (
+            task.robot.linear_gain * 0.4 * limit * task.control_dt,
+            task.robot.angular_gain * 0.2 * limit * task.control_dt,
+        )
+        estimate.update(torque, (0.0, 0.0), (10 * nominal[0], -nominal[1]))
+    assert estimate.ratios == (GainEstimate.HIGH, GainEstimate.LOW)
+    left, right = scaled_torques((0.1, 0.3), (1.5, 0.5))
+    assert left + right == pytest.approx(1.5 * 0.4)
+    assert right - left == pytest.approx(0.5 * 0.2)
+
+
+def test_nmpc_gain_adaptation_runs_and_sees_a_lighter_robot() -> None:
+    robot = RobotParams()
+    env = gym.make("gym_cnc/Square-v0", robot=robot.scaled(0.8), nominal_robot=robot)
+    policy = NMPCPolicy(env, NMPCOptions(gain_adaptation=True))
+    episode = rollout(env, policy, seed=0)
+    assert _completed(metrics(episode))
+    # Mass and inertia x 0.8: the true ratio is 1.25 on both axes. Turning is excited at every
+    # corner; the square's speed barely changes, so the linear ratio stays near the prior's 1.
+    linear, angular = policy.gains.ratios
+    assert 1.24 < angular < 1.26
+    assert 1.0 < linear < angular
+
+
+def test_nmpc_adaptive_is_nmpc_with_gain_adaptation() -> None:
+    env = gym.make("gym_cnc/Square-v0")
+    policy = make_policy("nmpc-adaptive", env, horizon=6)
+    assert policy.options == NMPCOptions(horizon=6, gain_adaptation=True)
+    with pytest.raises(ValueError, match="nmpc-adaptive fixes gain_adaptation"):
+        make_policy("nmpc-adaptive", env, gain_adaptation=False)
 
 
 def _replayed(env_id: str, seed: int) -> tuple[dict[str, float], OraclePolicy]:
