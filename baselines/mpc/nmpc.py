@@ -245,20 +245,22 @@ class NMPCPolicy(_TaskPolicy):
         quadrature = dynamics.Quadrature.make(task.control_dt)
         u = ca.SX.sym("u", 2 * n)
         # Parameters: the measured state (5), the reference (x, y, theta, v, omega) of samples
-        # k+1 … k+N (5 N), u_{-1} (2), the gain ratios (2; 1 without gain_adaptation).
-        p = ca.SX.sym("p", 5 + 5 * n + 4)
+        # k+1 … k+N (5 N), u_{-1} (2) and, with gain_adaptation, the gain ratios (2).
+        p = ca.SX.sym("p", 5 + 5 * n + (4 if opt.gain_adaptation else 2))
         state: model.State = (p[0], p[1], p[2], p[3], p[4])
         previous = p[5 + 5 * n : 7 + 5 * n]
-        ratios = (p[7 + 5 * n], p[8 + 5 * n])
         halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
         keep_out = robot.footprint_radius + opt.inflation
         cost: Any = 0.0
         clearances = []
         for j in range(n):
             uj = u[2 * j : 2 * j + 2]
+            torque = (limit * uj[0], limit * uj[1])
+            if opt.gain_adaptation:
+                torque = scaled_torques(torque, (p[7 + 5 * n], p[8 + 5 * n]))
             state = model.period_step(
                 state,
-                scaled_torques((limit * uj[0], limit * uj[1]), ratios),
+                torque,
                 0.0,
                 robot,
                 dynamics.Disturbance.off(),
@@ -352,15 +354,14 @@ class NMPCPolicy(_TaskPolicy):
         targets = np.stack(
             [ref.x[rows], ref.y[rows], ref.theta[rows], ref.v[rows], ref.omega[rows]], axis=1
         ).ravel()
-        ratios = (1.0, 1.0)
+        params = np.concatenate([pose, velocity, targets, self._previous])
         if self.options.gain_adaptation:
             if self._velocity is not None:
                 limit = self.task.robot.torque_limit
                 torque = (limit * self._previous[0], limit * self._previous[1])
                 self.gains.update(torque, self._velocity, velocity)
-            ratios = self.gains.ratios
+            params = np.concatenate([params, self.gains.ratios])
         self._velocity = velocity
-        params = np.concatenate([pose, velocity, targets, self._previous, ratios])
         solution, status = self._solve(params, self._guess, self._multipliers)
         if self._near_obstacle(pose):
             # Detour starts: the warm start alone stays in the local minimum of waiting in
