@@ -4,8 +4,8 @@
 # eval_on: dev, never on a test one):
 # - The same action mode, budget, networks, learning rate, horizon and selection rule as
 #   sac.yaml (velocity mode, 12 k steps on the paths without obstacle; from scratch and
-#   without collision termination on the obstacle paths, 40 k steps on SquareObstacle-v0 and
-#   15 k on LemniscateObstacle-v0; keep: best on dev), so that the two
+#   without collision termination on the obstacle paths, 40 k steps on both; keep: best on
+#   dev), so that the two
 #   off-policy methods differ only in the algorithm. These values were chosen for SAC, not
 #   tuned for TD3.
 # - action_noise_std 0.1 in normalised units: in velocity mode (gym_cnc/actions.py) that is a
@@ -53,11 +53,14 @@ default:
 # failed at least one. The rule, which ranks any clean evaluation above one with a failure,
 # keeps such evaluations; a run that never learns the task needs more than a longer budget.
 #
-# LemniscateObstacle-v0: still 15 k steps. That sweep's seeds 0-4 kept four clean evaluations
-# with θ MSE 0.17-0.44 (x, y 0.012-0.076), and seed 1 a clean one at 2 k steps that does not
-# track (θ 3.1).
+# LemniscateObstacle-v0: 40 k steps too (was 15 k, whose seeds 0-4 kept four clean evaluations
+# with θ MSE 0.17-0.44 and seed 1 a clean one at 2 k steps that did not track, θ 3.1). The same
+# sweep command on this id, with this file, kept clean dev evaluations at 32 k, 24 k, 38 k
+# and 40 k steps (seeds 0-3) with MSE x 0.0055-0.025, y 0.0099-0.048, θ 0.071-0.11; seed 4 kept
+# its 10 k one (x 0.012, y 0.014, θ 0.44), as the 15 k run did: of its later evaluations only
+# the 18 k one was clean, with a larger MSE sum.
 gym_cnc/LemniscateObstacle-v0:
-  timesteps: 15000
+  timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
