@@ -37,7 +37,8 @@ for writability before any episode runs; every file is written to a temporary na
 Examples::
 
     python -m baselines.compare                      # every shipped controller, dev and test
-    python -m baselines.compare --quick              # a few scenarios, 3 episodes, one RL seed
+    python -m baselines.compare --quick              # a few scenarios, 3 episodes, one RL seed,
+                                                     # no ablations or variants
     python -m baselines.compare --policies cognitive backstepping --scenarios paper
     python -m baselines.compare --list-scenarios     # name, split and what differs
     python -m baselines.compare --readme README.md   # also refresh the README's results
@@ -90,6 +91,15 @@ from gym_cnc import cli
 
 QUICK_OUT = "results/quick"
 CHECKPOINT_S = 60.0  # rewrite the episode cache at most this often during a run [s]
+# Left out of --quick unless named: variants of a policy the quick run has, which cost as much
+# as it (nmpc-adaptive about 40 s of its ~2 min) and add no new kind of controller.
+QUICK_LEFT_OUT: tuple[str, ...] = (
+    "cognitive-no-identifier",
+    "cognitive-no-adaptation",
+    "cognitive-no-replan",
+    "cognitive-literal",
+    "nmpc-adaptive",
+)
 POLICY_GROUPS: dict[str, tuple[str, ...]] = {
     "all": tuple(POLICIES),
     "scripted": SCRIPTED,
@@ -112,7 +122,8 @@ class Args:
     exact paper episodes 1; 3 with --quick)."""
     quick: bool = False
     """A short run: the quick scenarios, 3 episodes each, each RL family's default training
-    seed only, into results/quick."""
+    seed only, without the ablations and variants (unless --policies names them), into
+    results/quick."""
     rl_seeds: Literal["all", "default"] | None = None
     """Training seeds each RL policy runs: all (every shipped seed) or default (the one
     make_policy loads, baselines.rl.policy.default_train_seed); default: all (default with
@@ -148,9 +159,12 @@ def parse_args(argv: list[str] | None = None) -> Args:
 
 
 def select_policies(
-    names: tuple[str, ...], scenarios: tuple[str, ...]
+    names: tuple[str, ...], scenarios: tuple[str, ...], quick: bool = False
 ) -> tuple[tuple[str, ...], dict[str, list[str]]]:
     """The policies to run and the skipped ones (name -> the missing models' training ids).
+
+    With no ``names``: every policy (without :data:`QUICK_LEFT_OUT` when ``quick``) but the RL
+    ones whose models are missing.
 
     Raises:
         ValueError: an unknown name (listing the valid ones), or a policy asked for by name or
@@ -159,7 +173,8 @@ def select_policies(
     if not names:
         skipped = {p: missing_models(p, scenarios) for p in POLICIES if rl_algo(p) is not None}
         skipped = {p: ids for p, ids in skipped.items() if ids}
-        return tuple(p for p in POLICIES if p not in skipped), skipped
+        left_out = set(skipped) | (set(QUICK_LEFT_OUT) if quick else set())
+        return tuple(p for p in POLICIES if p not in left_out), skipped
     chosen: set[str] = set()
     for name in names:
         if name in POLICY_GROUPS:
@@ -359,7 +374,7 @@ def main(args: Args) -> dict[str, Any]:
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     scenarios = select_scenarios(args.scenarios or (("quick",) if args.quick else ("all",)))
-    policies, skipped = select_policies(args.policies, scenarios)
+    policies, skipped = select_policies(args.policies, scenarios, args.quick)
     # Fail before the episodes, not after: the README's markers and the output folder.
     if args.readme is not None:
         report.readme_markers(Path(args.readme))

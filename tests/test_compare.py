@@ -13,7 +13,7 @@ import pytest
 
 import gym_cnc  # noqa: F401
 from baselines import compare, make_policy
-from baselines.compare import QUICK_OUT, Args, main, parse_args, select_policies
+from baselines.compare import QUICK_LEFT_OUT, QUICK_OUT, Args, main, parse_args, select_policies
 from baselines.comparison import jobs, report, summary
 from baselines.comparison.jobs import SCRIPTED
 from baselines.comparison.scenarios import (
@@ -377,6 +377,16 @@ def test_missing_models_are_skipped_by_default_and_an_error_when_asked(
     assert select_policies(("scripted",), ("square",)) == (SCRIPTED, {})
 
 
+def test_quick_leaves_out_the_variants_unless_named() -> None:
+    every, _ = select_policies((), ("square",))
+    quick, _ = select_policies((), ("square",), quick=True)
+    assert set(QUICK_LEFT_OUT) <= set(every)
+    assert quick == tuple(p for p in every if p not in QUICK_LEFT_OUT)
+    assert {"oracle", "cognitive", "backstepping", "nmpc"} <= set(quick)
+    named, _ = select_policies(("nmpc-adaptive", "cognitive"), ("square",), quick=True)
+    assert named == ("cognitive", "nmpc-adaptive")
+
+
 def test_parse_args() -> None:
     args = parse_args(["--quick", "--policies", "cognitive,backstepping", "ppo", "--episodes", "3"])
     assert args.quick and args.episodes == 3 and args.figures
@@ -556,7 +566,9 @@ def test_quick_readme_sets_only_its_timing_line(
     readme.write_text(f"{block}\n{report.TIMING_BEGIN}\n{report.TIMING_END}\n")
     monkeypatch.setattr("baselines.comparison.scenarios.QUICK_SCENARIOS", ("square-paper",))
     monkeypatch.setitem(compare.SCENARIO_GROUPS, "quick", ("square-paper",))
-    monkeypatch.setattr(compare, "select_policies", lambda names, s: (("backstepping",), {}))
+    monkeypatch.setattr(
+        compare, "select_policies", lambda names, s, quick=False: (("backstepping",), {})
+    )
     main(Args(quick=True, workers=1, figures=False, progress=False, readme=str(readme)))
     text = readme.read_text()
     assert text.startswith(block)  # the results are the full run's, never the quick one's

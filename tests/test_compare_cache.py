@@ -152,6 +152,8 @@ def test_the_code_hash_covers_the_episode_code_and_not_the_reports() -> None:
     assert {"gym_cnc/dynamics.py", "baselines/comparison/jobs.py"} <= names
     assert "baselines/cognitive/data/identifier.npz" in names
     assert not names & set(cache.REPORT_ONLY)
+    assert not names & set(cache.RECORDS)
+    assert all((cache.ROOT / record).is_file() for record in cache.RECORDS)
     assert not any(n.startswith(("baselines/models/", "baselines/hyperparams/")) for n in names)
     assert set(cache.versions()) == {"python", "machine", *cache.LIBRARIES}
 
@@ -173,6 +175,26 @@ print(sorted(set(left_out) & set(sys.modules)))
         [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, check=True
     )
     assert done.stdout.splitlines()[-1] == "[]"
+
+
+@pytest.mark.slow
+def test_episodes_open_none_of_the_records_left_out_of_the_hash() -> None:
+    """No job reads a tuner's record (:data:`cache.RECORDS`): the defaults are in the code."""
+    script = """
+import sys
+opened = []
+sys.addaudithook(lambda event, args: opened.append(str(args[0])) if event == "open" else None)
+from baselines.comparison.jobs import Job, run_job
+run_job(Job("cognitive", "square-obstacle-paper", 0))
+run_job(Job("nmpc", "square-obstacle-paper", 0))
+run_job(Job("nmpc-adaptive", "square-obstacle-paper", 0))
+print("identifier.npz" in " ".join(opened), [p for p in opened if p.endswith("tuning.json")])
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    # The audit sees the opens (the identifier's weights are read), and no record among them.
+    assert done.stdout.splitlines()[-1] == "True []"
 
 
 @pytest.mark.slow
@@ -286,7 +308,9 @@ def test_a_reused_run_keeps_the_readme_timing_line(
     readme.write_text(f"{report.README_BEGIN}\n{report.README_END}\n{report.TIMING_BEGIN}\n")
     readme.write_text(readme.read_text() + f"{report.TIMING_END}\n")
     monkeypatch.setitem(compare.SCENARIO_GROUPS, "quick", ("square-paper",))
-    monkeypatch.setattr(compare, "select_policies", lambda names, s: (("backstepping",), {}))
+    monkeypatch.setattr(
+        compare, "select_policies", lambda names, s, quick=False: (("backstepping",), {})
+    )
     args = Args(quick=True, workers=1, figures=False, progress=False, readme=str(readme))
     main(args)
     timed = readme.read_text()

@@ -10,9 +10,10 @@ file is there and reads back, so a rerun draws the same figures without running 
 **Fingerprint** of a job (:class:`Fingerprints`): a SHA-256 over
 
 * the code hash (:func:`code_hash`): the bytes and paths of every file under ``gym_cnc/`` and
-  ``baselines/`` (data files such as ``baselines/cognitive/data/`` included) except the shipped
-  models, the training hyperparameters and the modules that only report, train or tune
-  (:data:`REPORT_ONLY`), and the versions of Python and of the libraries an episode's numbers
+  ``baselines/`` (data files such as ``baselines/cognitive/data/identifier.npz`` included)
+  except the shipped models, the training hyperparameters, the tuners' records
+  (:data:`RECORDS`) and the modules that only report, train or tune (:data:`REPORT_ONLY`), and
+  the versions of Python and of the libraries an episode's numbers
   can depend on (:data:`LIBRARIES`);
 * for an RL job, the bytes and names of the files of the model folder it loads.
 
@@ -57,9 +58,13 @@ ROOT = Path(__file__).resolve().parent.parent.parent
 PACKAGES = ("gym_cnc", "baselines")
 # Under baselines/: what no episode's numbers depend on (hashed per job, or training only).
 SKIPPED_DIRS = ("baselines/models", "baselines/hyperparams")
+# The tuners' records: what every candidate scored, written by `python -m
+# baselines.cognitive.tune` and `python -m baselines.mpc.tune`; the options' defaults are in
+# the code, and tests/test_compare_cache.py checks that a job's process opens neither file.
+RECORDS = ("baselines/cognitive/data/tuning.json", "baselines/mpc/data/tuning.json")
 # Modules an episode never imports: they report, train or tune (their outputs, such as
-# baselines/cognitive/data/, are hashed). tests/test_compare_cache.py checks that a job's
-# process imports none of them.
+# baselines/cognitive/data/identifier.npz, are hashed). tests/test_compare_cache.py checks that
+# a job's process imports none of them.
 REPORT_ONLY = (
     "baselines/compare.py",
     "baselines/comparison/report.py",
@@ -118,6 +123,7 @@ def code_files(root: Path = ROOT) -> list[Path]:
                 or "__pycache__" in relative.parts
                 or path.suffix == ".pyc"
                 or name in REPORT_ONLY
+                or name in RECORDS
                 or any(name.startswith(f"{d}/") for d in SKIPPED_DIRS)
             ):
                 continue
