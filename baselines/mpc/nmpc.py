@@ -25,6 +25,12 @@ the previous solution shifted by one period (and its multipliers). The first act
 solution is applied. The solver depends only on the options, the nominal robot, Ts and the
 obstacles, and is kept per process (``baselines.mpc.model.SolverCache``).
 
+**Gain adaptation** (``NMPCOptions.gain_adaptation``, off by default; on in the policy
+``nmpc-adaptive``). :class:`GainEstimate` learns, from each period's measured change of
+(v, omega), the ratio of the real robot's acceleration per torque to the nominal one on each
+axis, and the prediction applies the torques scaled by it (:func:`scaled_torques`); the bounds
+stay on the real torques. Only then do the ratios enter the solver's expression graph.
+
 **Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
 ``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
 (shifted one period per failure) and, once that plan is used up or if there was none, brakes:
