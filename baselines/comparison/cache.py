@@ -13,8 +13,8 @@ file is there and reads back, so a rerun draws the same figures without running 
   ``baselines/`` (data files such as ``baselines/cognitive/data/identifier.npz`` included)
   except the shipped models, the training hyperparameters, the tuners' records
   (:data:`RECORDS`) and the modules that only report, train or tune (:data:`REPORT_ONLY`), and
-  the versions of Python and of the libraries an episode's numbers
-  can depend on (:data:`LIBRARIES`);
+  the versions of Python and of the libraries an episode's numbers can depend on
+  (:data:`LIBRARIES`);
 * for an RL job, the bytes and names of the files of the model folder it loads.
 
 Any change to the code reruns every episode once; a new model reruns only the jobs that load it.

@@ -204,8 +204,8 @@ class GainEstimate:
     def ratios(self) -> tuple[float, float]:
         """(rho_v, rho_omega), clipped to [0.5, 2]."""
         rho = (self.prior + self.sums[:, 0]) / (self.prior + self.sums[:, 1])
-        low, high = self.LOW, self.HIGH
-        return float(np.clip(rho[0], low, high)), float(np.clip(rho[1], low, high))
+        rho = np.clip(rho, self.LOW, self.HIGH)
+        return float(rho[0]), float(rho[1])
 
 
 def scaled_torques(torque: tuple[Any, Any], ratios: tuple[Any, Any]) -> tuple[Any, Any]:

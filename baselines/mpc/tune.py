@@ -143,10 +143,7 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
     lines += [
         "",
         "Chosen (the `NMPCOptions` defaults): "
-        + ", ".join(
-            f"{k} = {_on_off(v) if isinstance(v, bool) else format(v, 'g')}"
-            for k, v in chosen.items()
-        )
+        + ", ".join(f"{k} = {_shown(v)}" for k, v in chosen.items())
         + ".",
     ]
     return lines
