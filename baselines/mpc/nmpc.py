@@ -160,10 +160,11 @@ def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
 class GainEstimate:
     """How much of the nominal robot's acceleration per torque the real robot shows, per axis.
 
-    With the torque held over a period, eq. 3 changes v by ``linear_gain (tau_L + tau_R) dt``
-    and omega by ``angular_gain (tau_R - tau_L) dt``. For period k let x_k be that change on
-    the nominal robot and y_k the measured one. The estimate of the ratio on each axis is the
-    least-squares one with forgetting λ and a prior at 1 (the nominal robot),
+    With the torque held over a period, eq. 3 (``gym_cnc.dynamics.accelerations``) changes v
+    by ``linear_gain (tau_L + tau_R) dt`` and omega by ``angular_gain (tau_R - tau_L) dt``. For
+    period k let x_k be that change on the nominal robot and y_k the measured one. The estimate
+    of the ratio on each axis is the least-squares one with forgetting λ and a prior at 1 (the
+    nominal robot),
 
         rho = (w_0 + Σ_k λ^(K-k) x_k y_k / s²) / (w_0 + Σ_k λ^(K-k) x_k² / s²),
 
@@ -176,10 +177,11 @@ class GainEstimate:
     LOW, HIGH = 0.5, 2.0
 
     def __init__(self, task: Task, prior: float, forgetting: float) -> None:
-        robot = task.robot
-        limit, dt = robot.torque_limit, task.control_dt
-        self.gains = (robot.linear_gain * dt, robot.angular_gain * dt)
-        self.scales = (2.0 * limit * self.gains[0], 2.0 * limit * self.gains[1])
+        self.robot, self.dt = task.robot, task.control_dt
+        limit = self.robot.torque_limit
+        linear = dynamics.accelerations(limit, limit, self.robot)[0]
+        angular = dynamics.accelerations(-limit, limit, self.robot)[1]
+        self.scales = (linear * self.dt, angular * self.dt)
         self.prior = prior
         self.forgetting = forgetting
         self.sums = np.zeros((2, 2))  # per axis: Σ x y / s², Σ x² / s²
@@ -191,10 +193,7 @@ class GainEstimate:
         after: tuple[float, float],
     ) -> None:
         """Add one period: the torque applied [N·m] and (v, omega) at its start and end."""
-        nominal = (
-            self.gains[0] * (torque[0] + torque[1]),
-            self.gains[1] * (torque[1] - torque[0]),
-        )
+        nominal = [a * self.dt for a in dynamics.accelerations(torque[0], torque[1], self.robot)]
         for axis in range(2):
             x = nominal[axis] / self.scales[axis]
             y = (after[axis] - before[axis]) / self.scales[axis]
