@@ -14,7 +14,16 @@ import numpy as np
 import pytest
 
 from baselines.rl.policy import SB3Policy
-from baselines.rl.sweep import Args, RunResult, cli, exit_status, main, parse_args
+from baselines.rl.sweep import (
+    Args,
+    RunResult,
+    Task,
+    cli,
+    exit_status,
+    main,
+    parse_args,
+    write_csv,
+)
 
 # Tiny settings, each file valid on its own (the shipped ones set env_kwargs and keep, which a
 # --hyperparams file replaces whole): a checkpoint every 128 steps, no evaluation before the
@@ -125,6 +134,35 @@ def test_a_runs_dir_that_cannot_be_written_is_refused(tmp_path: Path) -> None:
     (tmp_path / "runs").write_text("a file, not a folder")
     with pytest.raises(ValueError, match="is not writable"):
         main(_args(tmp_path))
+
+
+def test_sweep_csv_keeps_the_rows_of_other_sweeps(tmp_path: Path) -> None:
+    path = tmp_path / "sweep.csv"
+
+    def task(algo: str, seed: int) -> Task:
+        return Task(algo, SQUARE, seed, str(tmp_path / algo / "Square-v0" / f"seed{seed}"))
+
+    first = [task("sac", 0), task("sac", 1)]
+    write_csv(path, first, {first[0]: RunResult(first[0], "failed", error="boom")})
+    # A second sweep into the same runs directory, one of whose runs the first had too.
+    second = [task("td3", 0), task("sac", 1)]
+    write_csv(path, second, {second[1]: RunResult(second[1], "failed", error="again")})
+    rows = list(csv.DictReader(path.open()))
+    assert [(r["algo"], r["seed"], r["status"], r["error"]) for r in rows] == [
+        ("sac", "0", "failed", "boom"),  # the first sweep's own row, kept
+        ("td3", "0", "pending", ""),
+        ("sac", "1", "failed", "again"),  # the second sweep's row replaces the first's
+    ]
+
+
+def test_a_foreign_sweep_csv_is_refused_before_any_training(tmp_path: Path) -> None:
+    foreign = tmp_path / "runs" / "sweep.csv"
+    foreign.parent.mkdir()
+    foreign.write_text("name,value\nmine,1\n")
+    with pytest.raises(ValueError, match=r"sweep\.csv is not a sweep table"):
+        main(_args(tmp_path))
+    assert foreign.read_text() == "name,value\nmine,1\n"
+    assert sorted(p.name for p in foreign.parent.iterdir()) == ["sweep.csv"]
 
 
 def test_the_ray_backend_without_ray_names_the_extra(

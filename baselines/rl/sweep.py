@@ -39,7 +39,8 @@ the others: the table gives its error (the traceback is in its log) and the exit
 every run (algo, env, seed, status, steps, training wall time, the final dev MSE x, y, θ and
 share of failed episodes from the run's ``metadata.json`` ``final_metrics``), also written to
 ``<runs-dir>/sweep.csv`` (rewritten, atomically, as each run finishes; runs not done yet are
-``pending``). With ``--ship``, every finished run (a skipped one too) is copied into
+``pending``; the rows of other sweeps into the same runs directory are kept). With
+``--ship``, every finished run (a skipped one too) is copied into
 ``baselines/models/<algo>/<EnvName>/seed<k>/`` (:func:`baselines.rl.rundir.ship`) by this
 process, so that on a cluster the models go into the checkout that started the sweep.
 """
@@ -443,13 +444,38 @@ def _shipped(result: RunResult, ship: bool) -> RunResult:
     return result
 
 
+def read_csv(path: Path) -> list[dict[str, str]]:
+    """The rows of an existing ``sweep.csv`` (none if there is no file).
+
+    Raises:
+        ValueError: the file is not a sweep table (its header is not :data:`COLUMNS`), naming it.
+    """
+    if not path.is_file():
+        return []
+    with path.open(newline="", encoding="utf-8") as stream:
+        reader = csv.DictReader(stream)
+        if tuple(reader.fieldnames or ()) != COLUMNS:
+            raise ValueError(
+                f"{path} is not a sweep table (header {reader.fieldnames}, expected "
+                f"{list(COLUMNS)}); move it away or choose another --runs-dir"
+            )
+        return list(reader)
+
+
 def write_csv(path: Path, tasks: list[Task], results: dict[Task, RunResult]) -> None:
-    """Write ``sweep.csv``: a row per task, ``pending`` where it has no result yet."""
+    """Write ``sweep.csv``: a row per task, ``pending`` where it has no result yet.
+
+    The rows of other sweeps into the same runs directory (a run directory that none of
+    ``tasks`` has) are kept, first and in their order, so that two sweeps sharing a runs
+    directory, one after the other or side by side, both stay in the table.
+    """
+    rows = [results.get(task, RunResult(task, "pending")).row() for task in tasks]
+    ours = {str(row["run_dir"]) for row in rows}
+    kept = [row for row in read_csv(path) if row["run_dir"] not in ours]
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=COLUMNS, lineterminator="\n")
     writer.writeheader()
-    for task in tasks:
-        writer.writerow(results.get(task, RunResult(task, "pending")).row())
+    writer.writerows(kept + rows)
     files.write_text(path, text.getvalue())
 
 
