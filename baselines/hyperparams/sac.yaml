@@ -74,18 +74,26 @@ gym_cnc/SquareObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
-# RandomTracking-v0 is not retrained in velocity mode yet: this section reproduces the shipped
-# torque-mode seed-0 model (action_mode: torque, stated because the default is velocity).
-# A new reference, start offset and obstacles every episode: more steps (~25 min) for the
-# variety, and the mean over the dev scenarios (eval_on: dev) rather than one episode. It has
-# obstacles, so it trains without collision termination too (see below).
-# The first 150 k-step runs (keep: last) left the arena on most of the comparison's scenarios
-# (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the evaluations is
-# shipped, evaluated on every dev scenario of the comparison, 2 episodes each (16 in all).
+# RandomTracking-v0 in velocity mode, as the paper ids. A new reference, start offset and
+# obstacles every episode, so the kept evaluation is the mean over every dev scenario of the
+# comparison (2 episodes each, 16 in all) rather than one episode; it has obstacles, so it
+# trains without collision termination. 100 k steps (what a session's two cores allowed for
+# five seeds, not a tuned budget), evaluated every 5 k, checkpoints every 10 k, keep: best.
+# Why velocity mode: it is what dev chose on the paper ids for every family, and the
+# torque-mode model shipped before (300 k steps, seed 0, evaluated on the id's own episodes
+# before the dev split existed) ended 20-60 % of its evaluation episodes early (60 % in the
+# one it kept), while in velocity mode seeds 0 and 4 kept clean dev evaluations. `python -m baselines.rl.sweep --algos sac --envs
+# gym_cnc/RandomTracking-v0 --seeds 0 1 2 3 4` with this file kept (dev MSE x, y, θ):
+# seed 0 75 k, clean (0.0063, 0.010, 0.041); seed 1 85 k, 1 of 16 episodes failed, as its
+# best (no evaluation of it was clean; 0.0022, 0.0058, 0.024); seed 2 5 k, clean but not
+# tracking (0.12, 0.069, 0.19: its only clean evaluation, which the rule ranks above every one
+# with a failure); seed 3 10 k, clean (0.015, 0.016, 0.15, also its only clean one); seed 4
+# 80 k, clean (0.0040, 0.0062, 0.033). The other evaluations failed 6-62 % of the dev
+# episodes: 100 k steps is short for this id (PPO's kept evaluations are at 125-325 k).
 gym_cnc/RandomTracking-v0:
-  timesteps: 300000
-  eval_freq: 10000
+  timesteps: 100000
+  eval_freq: 5000
   eval_episodes: 2
-  checkpoint_freq: 100000
-  env_kwargs: {action_mode: torque, terminate_on_collision: false}
+  checkpoint_freq: 10000
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   keep: best

@@ -66,16 +66,20 @@ gym_cnc/SquareObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
-# RandomTracking-v0 is not retrained in velocity mode yet: this section reproduces the shipped
-# torque-mode seed-0 model (action_mode: torque, stated because the default is velocity, and
-# the torque-mode noise). The first 150 k-step runs (keep: last) left the arena on most of the
-# comparison's scenarios (SAC clean on 6 of 18, TD3 on 7): twice the steps, and the best of the
-# evaluations is shipped, evaluated on every dev scenario of the comparison, 2 episodes each.
+# RandomTracking-v0 in velocity mode, as sac.yaml's section (100 k steps, evaluated every 5 k
+# on every dev scenario of the comparison, 2 episodes each, checkpoints every 10 k, keep: best,
+# no collision termination) with the velocity-mode noise of the default section. The
+# torque-mode seed-0 model shipped before (300 k steps, noise 0.05) failed at least 25 % of
+# the dev episodes in every evaluation. `python -m baselines.rl.sweep --algos td3 --envs
+# gym_cnc/RandomTracking-v0 --seeds 0 1 2` with this file kept (dev MSE x, y, θ): seed 0
+# 95 k, clean (0.016, 0.0078, 0.040: its only clean evaluation); seed 1 90 k, 2 of 16 episodes
+# failed, as its best (none of its evaluations was clean; 0.0040, 0.0069, 0.024); seed 2 90 k,
+# clean (0.0025, 0.0043, 0.056). The other evaluations failed 6-75 % of the dev episodes.
+# Seeds 3 and 4 are not trained yet.
 gym_cnc/RandomTracking-v0:
-  timesteps: 300000
-  eval_freq: 10000
+  timesteps: 100000
+  eval_freq: 5000
   eval_episodes: 2
-  checkpoint_freq: 100000
-  action_noise_std: 0.05
-  env_kwargs: {action_mode: torque, terminate_on_collision: false}
+  checkpoint_freq: 10000
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   keep: best

@@ -111,14 +111,14 @@ gym_cnc/Tracking-v0:
 
 gym_cnc/RandomTracking-v0:
   # left out: keep: "best"
-  # left out: eval_freq: 10000
+  # left out: eval_freq: 5000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 100000
-  n_timesteps: 300000
+  # left out: checkpoint_freq: 10000
+  n_timesteps: 100000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {action_mode: torque, terminate_on_collision: false}
+  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
