@@ -71,11 +71,12 @@ gym_cnc/SquareObstacle-v0:
 # no collision termination) with the velocity-mode noise of the default section. The
 # torque-mode seed-0 model shipped before (300 k steps, noise 0.05) failed at least 25 % of
 # the dev episodes in every evaluation. `python -m baselines.rl.sweep --algos td3 --envs
-# gym_cnc/RandomTracking-v0 --seeds 0 1 2` with this file kept (dev MSE x, y, θ): seed 0
+# gym_cnc/RandomTracking-v0 --seeds 0 1 2 3 4` with this file kept (dev MSE x, y, θ): seed 0
 # 95 k, clean (0.016, 0.0078, 0.040: its only clean evaluation); seed 1 90 k, 2 of 16 episodes
 # failed, as its best (none of its evaluations was clean; 0.0040, 0.0069, 0.024); seed 2 90 k,
-# clean (0.0025, 0.0043, 0.056). The other evaluations failed 6-75 % of the dev episodes.
-# Seeds 3 and 4 are not trained yet.
+# clean (0.0025, 0.0043, 0.056); seed 3 90 k, clean (0.0030, 0.0039, 0.027: its only clean
+# evaluation); seed 4 60 k, clean (0.0096, 0.011, 0.18: of its three clean ones, at 55 k,
+# 60 k and 100 k, the lowest MSE). The other evaluations failed 6-75 % of the dev episodes.
 gym_cnc/RandomTracking-v0:
   timesteps: 100000
   eval_freq: 5000
