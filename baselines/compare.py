@@ -92,13 +92,14 @@ from gym_cnc import cli
 QUICK_OUT = "results/quick"
 CHECKPOINT_S = 60.0  # rewrite the episode cache at most this often during a run [s]
 # Left out of --quick unless named: variants of a policy the quick run has, which cost as much
-# as it (nmpc-adaptive about 40 s of its ~2 min) and add no new kind of controller.
+# as it (each nmpc variant about 40 s) and add no new kind of controller.
 QUICK_LEFT_OUT: tuple[str, ...] = (
     "cognitive-no-identifier",
     "cognitive-no-adaptation",
     "cognitive-no-replan",
     "cognitive-literal",
-    "nmpc-adaptive",
+    "nmpc-nominal",
+    "nmpc-observer",
 )
 POLICY_GROUPS: dict[str, tuple[str, ...]] = {
     "all": tuple(POLICIES),

@@ -12,9 +12,13 @@ The registry maps a name to a factory ``(env, **options) -> policy``; every poli
   (eq. 22 off, Δk = 0); no PSO re-planning (eqs. 26–38: it follows the environment's reference,
   into any obstacle on it);
 * ``nmpc``: nonlinear model-predictive control on the nominal robot, with the obstacles as
-  constraints (``baselines.mpc.nmpc``, CasADi and IPOPT);
-* ``nmpc-adaptive``: ``nmpc`` predicting with the robot's acceleration per torque estimated on
-  line (``NMPCOptions.gain_adaptation``); a variant, not the dev split's choice;
+  constraints (``baselines.mpc.nmpc``, CasADi and IPOPT), predicting with the robot's
+  acceleration per torque estimated on line (``NMPCOptions.gain_adaptation``, the dev split's
+  choice);
+* ``nmpc-nominal``: ``nmpc`` predicting with the nominal robot (no on-line estimate);
+* ``nmpc-observer``: ``nmpc`` also predicting with a sinusoidal disturbance at the paper's
+  frequency whose amplitude and phase are estimated on line
+  (``NMPCOptions.disturbance_estimate``);
 * ``oracle``: the achievable limit, open-loop torques optimised in hindsight for the whole
   episode with the true robot and disturbance (``baselines.mpc.oracle``); not a controller;
 * ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
@@ -49,8 +53,14 @@ SCRIPTED: tuple[str, ...] = (
     "cognitive-literal",
     "backstepping",
     "nmpc",
-    "nmpc-adaptive",
+    "nmpc-nominal",
+    "nmpc-observer",
 )
+# Names that are gone, with what to use instead.
+RENAMED: dict[str, str] = {
+    "nmpc-adaptive": "nmpc-adaptive is now nmpc: the dev split chose its gain adaptation as "
+    "nmpc's default (NMPCOptions.gain_adaptation); nmpc-nominal is the nmpc without it",
+}
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
 PolicyFactory = Callable[..., Any]
@@ -89,11 +99,20 @@ def _nmpc(env: gym.Env[Any, Any], **options: Any) -> Any:
     return NMPCPolicy(env, options or None)
 
 
-def _nmpc_adaptive(env: gym.Env[Any, Any], **options: Any) -> Any:
-    """``nmpc`` with the on-line gain ratio estimate (``NMPCOptions.gain_adaptation``)."""
+def _nmpc_nominal(env: gym.Env[Any, Any], **options: Any) -> Any:
+    """``nmpc`` predicting with the nominal robot: no on-line gain ratios
+    (``NMPCOptions.gain_adaptation`` off)."""
     if "gain_adaptation" in options:
-        raise ValueError("nmpc-adaptive fixes gain_adaptation; do not pass it")
-    return _nmpc(env, **options, gain_adaptation=True)
+        raise ValueError("nmpc-nominal fixes gain_adaptation; do not pass it")
+    return _nmpc(env, **options, gain_adaptation=False)
+
+
+def _nmpc_observer(env: gym.Env[Any, Any], **options: Any) -> Any:
+    """``nmpc`` with the on-line estimate of a sinusoidal disturbance
+    (``NMPCOptions.disturbance_estimate``)."""
+    if "disturbance_estimate" in options:
+        raise ValueError("nmpc-observer fixes disturbance_estimate; do not pass it")
+    return _nmpc(env, **options, disturbance_estimate=True)
 
 
 def _oracle(env: gym.Env[Any, Any], **options: Any) -> Any:
@@ -135,7 +154,8 @@ POLICIES: dict[str, PolicyFactory] = {
     "cognitive-literal": _cognitive_literal,
     "backstepping": _backstepping,
     "nmpc": _nmpc,
-    "nmpc-adaptive": _nmpc_adaptive,
+    "nmpc-nominal": _nmpc_nominal,
+    "nmpc-observer": _nmpc_observer,
     **{algo: _rl(algo) for algo in ALGOS},
     **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }
@@ -155,6 +175,8 @@ def make_policy(name: str, env: gym.Env[Any, Any], **options: Any) -> Any:
     try:
         factory = POLICIES[name]
     except KeyError:
+        if name in RENAMED:
+            raise ValueError(RENAMED[name]) from None
         raise ValueError(
             f"unknown policy {name!r}; valid names: {', '.join(sorted(POLICIES))}"
         ) from None

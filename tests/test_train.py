@@ -401,17 +401,18 @@ def test_keep_best_ships_the_best_evaluation(tmp_path: Path) -> None:
 
 
 def test_evaluation_episodes_come_from_the_dev_split() -> None:
-    from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+    from baselines.comparison.scenarios import DEV_SCENARIOS, FIRST_DEV_SCENARIOS, SCENARIOS
     from baselines.rl.callbacks import evaluation_episodes
 
     square = evaluation_episodes("gym_cnc/SquareObstacle-v0", "dev", 2)
     names = sorted({e.scenario for e in square})
     assert names == sorted(
-        n for n in DEV_SCENARIOS if SCENARIOS[n].base.endswith("SquareObstacle-v0")
+        n for n in FIRST_DEV_SCENARIOS if SCENARIOS[n].base.endswith("SquareObstacle-v0")
     )
     assert [e.seed for e in square if e.scenario == names[0]] == list(SCENARIOS[names[0]].seeds[:2])
     everything = evaluation_episodes("gym_cnc/RandomTracking-v0", "dev", 1)
-    assert sorted(e.scenario for e in everything) == sorted(DEV_SCENARIOS)
+    assert sorted(e.scenario for e in everything) == sorted(FIRST_DEV_SCENARIOS)
+    assert set(FIRST_DEV_SCENARIOS) < set(DEV_SCENARIOS)
     train = evaluation_episodes("gym_cnc/Square-v0", "train", 3)
     assert [(e.scenario, e.seed) for e in train] == [("gym_cnc/Square-v0", s) for s in range(3)]
     with pytest.raises(ValueError, match="eval_on must be one of"):

@@ -61,7 +61,12 @@ from baselines import files
 from baselines.cognitive.feedback import GainDesign, Placement
 from baselines.cognitive.planner import PlannerParams
 from baselines.cognitive.policy import CognitivePolicy
-from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, select_scenarios
+from baselines.comparison.scenarios import (
+    DEV_SCENARIOS,
+    FIRST_DEV_SCENARIOS,
+    SCENARIOS,
+    select_scenarios,
+)
 from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 
@@ -364,8 +369,10 @@ def search(
 class Args:
     """Command-line arguments."""
 
-    scenarios: tuple[str, ...] = DEV_SCENARIOS
-    """Dev scenario names (or the group ``dev``); any other split is refused."""
+    scenarios: tuple[str, ...] = FIRST_DEV_SCENARIOS
+    """Dev scenario names (or the group ``dev``, every one); any other split is refused. The
+    default is the dev split the shipped defaults were chosen on, before
+    dev-square-obstacle-torque-disturbed was added."""
     episodes: int = 3
     """Episodes per scenario: its first episode seeds."""
     inflate: tuple[float, ...] = (0.08, 0.10, 0.12)

@@ -253,6 +253,15 @@ _DEV: tuple[ComparisonScenario, ...] = (
         "Velocity disturbance 0.02 sin 2t (2× the paper's)",
         {**_LEMNISCATE_OBSTACLE, **_disturbance("velocity", 0.02)},
     ),
+    # Added after the others (see FIRST_DEV_SCENARIOS): the only dev scenario with a
+    # disturbance that changes v, on which an estimate of it can be chosen.
+    ComparisonScenario(
+        "dev-square-obstacle-torque-disturbed",
+        "dev",
+        SQUARE_OBSTACLE,
+        "Torque disturbance 0.005 sin 2t N·m on each wheel (half the test's)",
+        {**_SQUARE_OBSTACLE, **_disturbance("torque", 0.005)},
+    ),
 )
 
 _ZIGZAG = [[0.0, 0.0, 0.0], [8.0, 0.8, 0.6], [16.0, 1.6, 0.0], [24.0, 0.8, 0.3], [32.0, 0.0, 0.0]]
@@ -413,6 +422,11 @@ _TEST: tuple[ComparisonScenario, ...] = (
 
 SCENARIOS: dict[str, ComparisonScenario] = {s.name: s for s in (*_TEST, *_DEV)}
 DEV_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _DEV)
+# The dev split before dev-square-obstacle-torque-disturbed was added: what every shipped RL
+# model's ``keep: best`` evaluations and the cognitive tuner's defaults were chosen on. RL
+# training keeps evaluating on these, so that a retrained seed is selected as the shipped
+# ones were.
+FIRST_DEV_SCENARIOS: tuple[str, ...] = DEV_SCENARIOS[:8]
 TEST_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST)
 PAPER_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST if s.paper)
 GENERALISATION_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST if not s.paper)

@@ -14,22 +14,36 @@ solves, with IPOPT through CasADi,
 
 where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x, y)
 and u_{-1} the action applied at the previous step. ``step`` is the environment's own integrator
-(``baselines.mpc.model.period_step``) on the *nominal* robot of ``env.unwrapped.task`` with no
-disturbance: the policy knows what ``cognitive`` knows (the task: reference, obstacle polygons,
-nominal robot) and nothing more. The reference is the environment's, not a re-planned one: the
-obstacle constraints make the detour. Samples past the end of the reference repeat its last.
-The heading cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
+(``baselines.mpc.model.period_step``) on the *nominal* robot of ``env.unwrapped.task``, its
+torques scaled by the on-line gain ratios below (by default) and with no disturbance unless one
+is estimated: the policy knows what ``cognitive`` knows (the task: reference, obstacle
+polygons, nominal robot) and nothing more. The reference is the environment's, not a
+re-planned one: the obstacle constraints make the detour. Samples past the end of the
+reference repeat its last. The heading cost 2 (1 - cos e) equals e² to fourth order and has no
+wrap.
 
 Single shooting (the torques are the only unknowns) with exact Hessians; each solve starts from
 the previous solution shifted by one period (and its multipliers). The first action of the
 solution is applied. The solver depends only on the options, the nominal robot, Ts and the
 obstacles, and is kept per process (``baselines.mpc.model.SolverCache``).
 
-**Gain adaptation** (``NMPCOptions.gain_adaptation``, off by default; on in the policy
-``nmpc-adaptive``). :class:`GainEstimate` learns, from each period's measured change of
-(v, omega), the ratio of the real robot's acceleration per torque to the nominal one on each
-axis, and the prediction applies the torques scaled by it (:func:`scaled_torques`); the bounds
-stay on the real torques. Only then do the ratios enter the solver's expression graph.
+**Gain adaptation** (``NMPCOptions.gain_adaptation``, on by default, the dev split's
+choice; off in the policy ``nmpc-nominal``). :class:`GainEstimate` learns, from each period's
+measured change of (v, omega), the ratio of the real robot's acceleration per torque to the
+nominal one on each axis, and the prediction applies the torques scaled by it
+(:func:`scaled_torques`); the bounds stay on the real torques. Only then do the ratios enter
+the solver's expression graph.
+
+**Disturbance estimate** (``NMPCOptions.disturbance_estimate``, off by default; on in the
+policy ``nmpc-observer``). The paper's disturbance is a sinusoid of known frequency (§4:
+w̄ = 0.01 sin 2t). :class:`DisturbanceEstimate` fits, from the same measured changes of
+(v, omega), an additive acceleration a(t) = α sin(f t) + β cos(f t) on each axis at the
+frequency ``disturbance_frequency`` (an internal model of the disturbance: its amplitude and
+phase are learnt, its frequency is the model's), and the prediction adds it to the wheel
+torques over the horizon (the ``"torque"`` disturbance of ``gym_cnc.dynamics``). A
+disturbance on the pose alone (the ``"velocity"`` mode) does not show in (v, omega) and is not
+estimated. With ``gain_adaptation`` also on, one least-squares fit estimates the gain ratio
+and the sinusoid of each axis together.
 
 **Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
 ``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
@@ -42,6 +56,7 @@ first of an episode raises a ``RuntimeWarning`` (the comparison prints every dis
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from typing import Any
 
@@ -91,6 +106,13 @@ class NMPCOptions:
             the turning one.
         adaptation_forgetting: the estimate's forgetting factor per period, in (0, 1]; the
             default 1 forgets nothing (a robot's mass does not change within an episode).
+        disturbance_estimate: estimate, from the measured (v, omega) of each period, a
+            sinusoidal acceleration at ``disturbance_frequency`` on each axis
+            (:class:`DisturbanceEstimate`), and predict with it; False predicts none.
+        disturbance_frequency: f of that sinusoid [rad/s], > 0; the paper's 2 rad/s.
+        disturbance_prior: weight of the prior "no disturbance" in that estimate, in periods
+            of full torque on the axis (as ``adaptation_prior``), > 0.
+        disturbance_forgetting: its forgetting factor per period, in (0, 1].
     """
 
     horizon: int = 10
@@ -104,9 +126,13 @@ class NMPCOptions:
     max_iter: int = 100
     detour_range: float = 0.3
     detour_turn: float = 0.2
-    gain_adaptation: bool = False
+    gain_adaptation: bool = True
     adaptation_prior: float = 1e-3
     adaptation_forgetting: float = 1.0
+    disturbance_estimate: bool = False
+    disturbance_frequency: float = 2.0
+    disturbance_prior: float = 1e-3
+    disturbance_forgetting: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("horizon", "max_iter"):
@@ -125,18 +151,24 @@ class NMPCOptions:
         ):
             value = model.option_number("NMPCOptions", name, getattr(self, name))
             object.__setattr__(self, name, value)
-        for name in ("sharpness", "adaptation_prior", "adaptation_forgetting"):
+        for name in (
+            "sharpness",
+            "adaptation_prior",
+            "adaptation_forgetting",
+            "disturbance_frequency",
+            "disturbance_prior",
+            "disturbance_forgetting",
+        ):
             value = model.option_number("NMPCOptions", name, getattr(self, name), strict=True)
             object.__setattr__(self, name, value)
-        if self.adaptation_forgetting > 1.0:
-            raise ValueError(
-                "NMPCOptions.adaptation_forgetting must be in (0, 1], "
-                f"got {self.adaptation_forgetting!r}"
-            )
-        if not isinstance(self.gain_adaptation, bool):
-            raise TypeError(
-                f"NMPCOptions.gain_adaptation must be a bool, got {self.gain_adaptation!r}"
-            )
+        for name in ("adaptation_forgetting", "disturbance_forgetting"):
+            if getattr(self, name) > 1.0:
+                raise ValueError(
+                    f"NMPCOptions.{name} must be in (0, 1], got {getattr(self, name)!r}"
+                )
+        for name in ("gain_adaptation", "disturbance_estimate"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"NMPCOptions.{name} must be a bool, got {getattr(self, name)!r}")
 
 
 def ipopt_options(max_iter: int) -> dict[str, Any]:
@@ -155,6 +187,16 @@ def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
     mode = ActionMode("velocity")
     _, effort = mode.torques((0.0, 0.0), velocity, task.robot, task.robot, task.control_dt)
     return np.asarray(effort, dtype=np.float32)
+
+
+def full_torque_changes(task: Task) -> tuple[float, float]:
+    """The change of v [m/s] and of omega [rad/s] over one period at full torque on both wheels
+    (the same way for v, opposite ways for omega), on the nominal robot: the scale of
+    :class:`GainEstimate` and :class:`DisturbanceEstimate`."""
+    limit = task.robot.torque_limit
+    linear = dynamics.accelerations(limit, limit, task.robot)[0]
+    angular = dynamics.accelerations(-limit, limit, task.robot)[1]
+    return linear * task.control_dt, angular * task.control_dt
 
 
 class GainEstimate:
@@ -178,10 +220,7 @@ class GainEstimate:
 
     def __init__(self, task: Task, prior: float, forgetting: float) -> None:
         self.robot, self.dt = task.robot, task.control_dt
-        limit = self.robot.torque_limit
-        linear = dynamics.accelerations(limit, limit, self.robot)[0]
-        angular = dynamics.accelerations(-limit, limit, self.robot)[1]
-        self.scales = (linear * self.dt, angular * self.dt)
+        self.scales = full_torque_changes(task)
         self.prior = prior
         self.forgetting = forgetting
         self.sums = np.zeros((2, 2))  # per axis: Σ x y / s², Σ x² / s²
@@ -214,6 +253,106 @@ def scaled_torques(torque: tuple[Any, Any], ratios: tuple[Any, Any]) -> tuple[An
     common = 0.5 * (torque[0] + torque[1]) * ratios[0]
     differential = 0.5 * (torque[1] - torque[0]) * ratios[1]
     return common - differential, common + differential
+
+
+class DisturbanceEstimate:
+    """A sinusoidal acceleration of known frequency on each axis, learnt from (v, omega).
+
+    For period k, from t_k to t_k + dt with the torque held, let x_k be the change of v (of
+    omega) that eq. 3 gives on the nominal robot and y_k the measured one, both divided by s,
+    the change at full torque on both wheels over one period (as :class:`GainEstimate`). An
+    additive acceleration a(t) = a_full (α sin f t + β cos f t) on the axis, with a_full = s / dt,
+    adds α S_k + β C_k to y_k, where
+
+        S_k = ∫ sin(f t) dt / dt,   C_k = ∫ cos(f t) dt / dt   over the period (|S_k|, |C_k| <= 1).
+
+    Per axis, the estimate is the least-squares fit with forgetting λ and a ridge prior of
+    weight w_0 at the nominal robot,
+
+        y_k - x_k = α S_k + β C_k                      (gains=False: the nominal gain), or
+        y_k = ρ x_k + α S_k + β C_k                    (gains=True: ρ as :class:`GainEstimate`),
+
+    the prior being α = β = 0 (and ρ = 1). ρ is clipped to [0.5, 2].
+
+    **For the prediction.** ``gym_cnc.dynamics`` adds a torque disturbance (w_1, w_2) sin(f t
+    + φ) with one phase for both wheels. The two axes' (α, β) are therefore reduced to their
+    best rank-one form (the leading singular pair of the 2 × 2 matrix they make): one phase φ and
+    one amplitude per axis, turned into the wheel torques that give them (:meth:`torques`).
+    The paper's disturbance, equal on both wheels, moves only the linear axis, and that form
+    is exact for it.
+    """
+
+    def __init__(
+        self, task: Task, frequency: float, prior: float, forgetting: float, gains: bool
+    ) -> None:
+        self.robot, self.dt = task.robot, task.control_dt
+        self.scales = full_torque_changes(task)
+        self.frequency = frequency
+        self.prior = prior
+        self.forgetting = forgetting
+        self.gains = gains
+        n = 3 if gains else 2
+        self.mean = np.array([1.0, 0.0, 0.0] if gains else [0.0, 0.0])  # the prior
+        self.information = np.zeros((2, n, n))  # per axis: Σ λ^(K-k) φ_k φ_kᵀ
+        self.moments = np.zeros((2, n))  # per axis: Σ λ^(K-k) φ_k y_k
+
+    def regressors(self, t0: float) -> tuple[float, float]:
+        """(S_k, C_k) of the period that starts at ``t0`` [s]."""
+        f, dt = self.frequency, self.dt
+        sine = (math.cos(f * t0) - math.cos(f * (t0 + dt))) / (f * dt)
+        cosine = (math.sin(f * (t0 + dt)) - math.sin(f * t0)) / (f * dt)
+        return sine, cosine
+
+    def update(
+        self,
+        torque: tuple[float, float],
+        before: tuple[float, float],
+        after: tuple[float, float],
+        t0: float,
+    ) -> None:
+        """Add one period: the torque applied [N·m], (v, omega) at its start and end, and the
+        time of its start [s]."""
+        nominal = [a * self.dt for a in dynamics.accelerations(torque[0], torque[1], self.robot)]
+        sine, cosine = self.regressors(t0)
+        for axis in range(2):
+            x = nominal[axis] / self.scales[axis]
+            y = (after[axis] - before[axis]) / self.scales[axis]
+            phi = np.array([x, sine, cosine] if self.gains else [sine, cosine])
+            target = y if self.gains else y - x
+            self.information[axis] = self.forgetting * self.information[axis] + np.outer(phi, phi)
+            self.moments[axis] = self.forgetting * self.moments[axis] + phi * target
+
+    def coefficients(self) -> np.ndarray:
+        """Per axis (rows: v, omega), ([ρ,] α, β) of the fit."""
+        n = len(self.mean)
+        rows = []
+        for axis in range(2):
+            lhs = self.prior * np.eye(n) + self.information[axis]
+            rows.append(np.linalg.solve(lhs, self.prior * self.mean + self.moments[axis]))
+        return np.array(rows)
+
+    @property
+    def ratios(self) -> tuple[float, float]:
+        """(rho_v, rho_omega), clipped to [0.5, 2]; (1, 1) with ``gains=False``."""
+        if not self.gains:
+            return 1.0, 1.0
+        rho = np.clip(self.coefficients()[:, 0], GainEstimate.LOW, GainEstimate.HIGH)
+        return float(rho[0]), float(rho[1])
+
+    def torques(self, t: float) -> tuple[float, float, float]:
+        """The estimate as a ``"torque"`` disturbance seen from time ``t`` [s]: (w_1, w_2)
+        [N·m] and the phase [rad] such that the wheel torques (w_1, w_2) sin(f (t + s) + φ)
+        give the fitted accelerations at time t + s (in the rank-one form above)."""
+        ab = self.coefficients()[:, -2:]  # rows (α, β): a = a_full (α sin f t + β cos f t)
+        left, singular, right = np.linalg.svd(ab)
+        amplitude = singular[0] * left[:, 0]  # per axis, in units of a_full
+        phase = math.atan2(right[0, 1], right[0, 0])  # α sin + β cos = c sin(f t + φ)
+        # a_full is the acceleration of the full torque on both wheels (common, resp.
+        # differential): w_1 + w_2 = 2 limit c_v and w_2 - w_1 = 2 limit c_omega.
+        limit = self.robot.torque_limit
+        w_1 = limit * (amplitude[0] - amplitude[1])
+        w_2 = limit * (amplitude[0] + amplitude[1])
+        return float(w_1), float(w_2), phase + self.frequency * t
 
 
 class NMPCPolicy(_TaskPolicy):
@@ -250,8 +389,20 @@ class NMPCPolicy(_TaskPolicy):
         quadrature = dynamics.Quadrature.make(task.control_dt)
         u = ca.SX.sym("u", 2 * n)
         # Parameters: the measured state (5), the reference (x, y, theta, v, omega) of samples
-        # k+1 … k+N (5 N), u_{-1} (2) and, with gain_adaptation, the gain ratios (2).
-        p = ca.SX.sym("p", 5 + 5 * n + (4 if opt.gain_adaptation else 2))
+        # k+1 … k+N (5 N), u_{-1} (2), with gain_adaptation the gain ratios (2) and with
+        # disturbance_estimate the estimated torque disturbance (w_1, w_2, phase at t_k) (3).
+        size = 7 + 5 * n
+        ratios = None
+        if opt.gain_adaptation:
+            ratios, size = (size, size + 1), size + 2
+        disturbance: dynamics.Disturbance | model.SymbolicDisturbance = dynamics.Disturbance.off()
+        if opt.disturbance_estimate:
+            first, size = size, size + 3
+        p = ca.SX.sym("p", size)
+        if opt.disturbance_estimate:
+            disturbance = model.SymbolicDisturbance(
+                "torque", (p[first], p[first + 1]), opt.disturbance_frequency, p[first + 2]
+            )
         state: model.State = (p[0], p[1], p[2], p[3], p[4])
         previous = p[5 + 5 * n : 7 + 5 * n]
         halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
@@ -261,16 +412,11 @@ class NMPCPolicy(_TaskPolicy):
         for j in range(n):
             uj = u[2 * j : 2 * j + 2]
             torque = (limit * uj[0], limit * uj[1])
-            if opt.gain_adaptation:
-                torque = scaled_torques(torque, (p[7 + 5 * n], p[8 + 5 * n]))
-            state = model.period_step(
-                state,
-                torque,
-                0.0,
-                robot,
-                dynamics.Disturbance.off(),
-                quadrature,
-            )
+            if ratios is not None:
+                torque = scaled_torques(torque, (p[ratios[0]], p[ratios[1]]))
+            # The disturbance's phase parameter is its phase at t_k: period j starts at j Ts.
+            t0 = j * task.control_dt if opt.disturbance_estimate else 0.0
+            state = model.period_step(state, torque, t0, robot, disturbance, quadrature)
             xr, yr, thr, vr, wr = (p[5 + 5 * j + i] for i in range(5))
             cost += opt.position_weight * ((state[0] - xr) ** 2 + (state[1] - yr) ** 2)
             cost += opt.heading_weight * 2.0 * (1.0 - ca.cos(state[2] - thr))
@@ -304,8 +450,14 @@ class NMPCPolicy(_TaskPolicy):
         self._plan: np.ndarray | None = None  # the last successful plan, shifted per step
         self._previous = np.zeros(2)
         self._velocity: tuple[float, float] | None = None  # (v, omega) at the last step
-        self.gains = GainEstimate(
-            task, self.options.adaptation_prior, self.options.adaptation_forgetting
+        opt = self.options
+        self.gains = GainEstimate(task, opt.adaptation_prior, opt.adaptation_forgetting)
+        self.disturbance = DisturbanceEstimate(
+            task,
+            opt.disturbance_frequency,
+            opt.disturbance_prior,
+            opt.disturbance_forgetting,
+            gains=opt.gain_adaptation,
         )
         self.fallbacks = 0
         self.solve_status = []
@@ -360,12 +512,22 @@ class NMPCPolicy(_TaskPolicy):
             [ref.x[rows], ref.y[rows], ref.theta[rows], ref.v[rows], ref.omega[rows]], axis=1
         ).ravel()
         params = np.concatenate([pose, velocity, targets, self._previous])
-        if self.options.gain_adaptation:
-            if self._velocity is not None:
-                limit = self.task.robot.torque_limit
-                torque = (limit * self._previous[0], limit * self._previous[1])
+        opt = self.options
+        if self._velocity is not None and (opt.gain_adaptation or opt.disturbance_estimate):
+            limit = self.task.robot.torque_limit
+            torque = (limit * self._previous[0], limit * self._previous[1])
+            if opt.disturbance_estimate:
+                t0 = (self.k - 1) * self.task.control_dt
+                self.disturbance.update(torque, self._velocity, velocity, t0)
+            else:
                 self.gains.update(torque, self._velocity, velocity)
-            params = np.concatenate([params, self.gains.ratios])
+        if opt.gain_adaptation:
+            estimate = self.disturbance if opt.disturbance_estimate else self.gains
+            params = np.concatenate([params, estimate.ratios])
+        if opt.disturbance_estimate:
+            params = np.concatenate(
+                [params, self.disturbance.torques(self.k * self.task.control_dt)]
+            )
         self._velocity = velocity
         solution, status = self._solve(params, self._guess, self._multipliers)
         if self._near_obstacle(pose):

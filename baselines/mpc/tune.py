@@ -1,7 +1,8 @@
 """``python -m baselines.mpc.tune``: choose ``nmpc``'s defaults on the dev split.
 
-A full grid over the horizon N, the heading weight w_θ, the velocity weight w_v and the
-obstacle inflation (``NMPCOptions``); the other fields keep their defaults. Every candidate
+A full grid over the horizon N, the heading weight w_θ, the velocity weight w_v, the
+obstacle inflation and the two on-line estimates, of the gain ratios and of a sinusoidal
+disturbance (``NMPCOptions``); the other fields keep their defaults. Every candidate
 runs ``NMPCPolicy`` for the first ``--episodes`` episode seeds of every dev scenario
 (``baselines.comparison.scenarios``; the tuner refuses any other split). Candidates are
 ranked as the cognitive tuner ranks them (``baselines.cognitive.tune.score``): episodes not
@@ -47,7 +48,14 @@ DEFAULT_DOC = "docs/references.md"
 DOC_BEGIN = "<!-- nmpc-tune:begin -->"
 DOC_END = "<!-- nmpc-tune:end -->"
 PROG = "python -m baselines.mpc.tune"
-TUNED = ("horizon", "heading_weight", "velocity_weight", "inflation", "gain_adaptation")
+TUNED = (
+    "horizon",
+    "heading_weight",
+    "velocity_weight",
+    "inflation",
+    "gain_adaptation",
+    "disturbance_estimate",
+)
 KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
 
 
@@ -65,6 +73,9 @@ class Args:
     """obstacle inflations to try [m]"""
     gain_adaptation: tuple[bool, ...] = (False, True)
     """the on-line gain ratio estimate (NMPCOptions.gain_adaptation) off and on"""
+    disturbance_estimate: tuple[bool, ...] = (False, True)
+    """the on-line sinusoidal disturbance estimate (NMPCOptions.disturbance_estimate) off and
+    on"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     """dev scenarios; any other split is refused"""
     episodes: int = 3
@@ -126,9 +137,9 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         f" {record['seeds_note']}. Ranked by failures, then mean MSE x + y [m²], then mean MSE θ"
         " [rad²] over the completed episodes.",
         "",
-        "| rank | horizon N | w_θ | w_v | inflation [m] | gain adaptation | failures | MSE x + y |"
-        " MSE θ | fallbacks | median compute [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rank | horizon N | w_θ | w_v | inflation [m] | gain adaptation | disturbance estimate"
+        " | failures | MSE x + y | MSE θ | fallbacks | median compute [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ranked = sorted(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
     for rank, c in enumerate(ranked, 1):
@@ -136,7 +147,8 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         f, xy, th = c["score"]
         lines.append(
             f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['velocity_weight']:g} | "
-            f"{s['inflation']:g} | {_on_off(s['gain_adaptation'])} | {f} | "
+            f"{s['inflation']:g} | {_on_off(s['gain_adaptation'])} | "
+            f"{_on_off(s['disturbance_estimate'])} | {f} | "
             f"{xy:.3g} | {th:.3g} | {c['fallbacks']} | {1e3 * c['median_compute_s']:.0f} |"
         )
     chosen = record["chosen"]

@@ -56,7 +56,9 @@ def evaluation_episodes(
         env_id: the training id.
         eval_on: ``"dev"``: the first ``episodes`` seeds of every dev scenario of the comparison
             whose ``base`` is ``env_id`` (every dev scenario for an id that is no scenario's
-            base, such as ``gym_cnc/RandomTracking-v0``); ``"train"``: reset seeds
+            base, such as ``gym_cnc/RandomTracking-v0``), of those in
+            ``baselines.comparison.scenarios.FIRST_DEV_SCENARIOS``, which every shipped model
+            was selected on; ``"train"``: reset seeds
             0 … ``episodes`` - 1 of ``env_id`` itself.
         episodes: episodes per scenario.
         action_mode: the training copies' ``env_kwargs["action_mode"]`` (what the model's
@@ -71,9 +73,9 @@ def evaluation_episodes(
         return [EvalEpisode(env_id, env, seed) for seed in range(episodes)]
     if eval_on != "dev":
         raise ValueError(f"eval_on must be one of {EVAL_ON}, got {eval_on!r}")
-    from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+    from baselines.comparison.scenarios import FIRST_DEV_SCENARIOS, SCENARIOS
 
-    dev = [SCENARIOS[name] for name in DEV_SCENARIOS]
+    dev = [SCENARIOS[name] for name in FIRST_DEV_SCENARIOS]
     chosen = [s for s in dev if s.base == env_id] or dev
     out = []
     for scenario in chosen:

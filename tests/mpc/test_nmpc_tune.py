@@ -49,6 +49,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
         velocity_weight=(1.0,),
         inflation=(0.03,),
         gain_adaptation=(True,),
+        disturbance_estimate=(False,),
         scenarios=("dev-square-obstacle-early",),
         episodes=1,
         workers=1,

@@ -11,11 +11,19 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401  (registers the ids)
-from baselines.mpc.nmpc import GainEstimate, NMPCOptions, NMPCPolicy, scaled_torques
+from baselines.mpc.nmpc import (
+    DisturbanceEstimate,
+    GainEstimate,
+    NMPCOptions,
+    NMPCPolicy,
+    scaled_torques,
+)
 from baselines.mpc.oracle import OracleOptions, OraclePolicy
 from baselines.policies import make_policy
+from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams
 from gym_cnc.evaluation import metrics, rollout
+from gym_cnc.registration import PAPER_OBSTACLES
 
 
 def _run(name: str, env_id: str, seed: int = 0, **options: Any) -> tuple[dict[str, float], Any]:
@@ -49,6 +57,10 @@ def _completed(m: dict[str, float]) -> bool:
         ("adaptation_prior", 0.0),
         ("adaptation_forgetting", 0.0),
         ("adaptation_forgetting", 1.5),
+        ("disturbance_estimate", "yes"),
+        ("disturbance_frequency", 0.0),
+        ("disturbance_prior", -1.0),
+        ("disturbance_forgetting", 1.01),
     ],
 )
 def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
@@ -168,12 +180,91 @@ def test_nmpc_gain_adaptation_runs_and_sees_a_lighter_robot() -> None:
     assert 1.0 < linear < angular
 
 
-def test_nmpc_adaptive_is_nmpc_with_gain_adaptation() -> None:
+def test_nmpc_adapts_its_gains_and_nmpc_nominal_does_not() -> None:
     env = gym.make("gym_cnc/Square-v0")
-    policy = make_policy("nmpc-adaptive", env, horizon=6)
-    assert policy.options == NMPCOptions(horizon=6, gain_adaptation=True)
-    with pytest.raises(ValueError, match="nmpc-adaptive fixes gain_adaptation"):
-        make_policy("nmpc-adaptive", env, gain_adaptation=False)
+    assert make_policy("nmpc", env).options.gain_adaptation  # the dev split's choice
+    policy = make_policy("nmpc-nominal", env, horizon=6)
+    assert policy.options == NMPCOptions(horizon=6, gain_adaptation=False)
+    with pytest.raises(ValueError, match="nmpc-nominal fixes gain_adaptation"):
+        make_policy("nmpc-nominal", env, gain_adaptation=True)
+    with pytest.raises(ValueError, match="nmpc-adaptive is now nmpc"):
+        make_policy("nmpc-adaptive", env)
+
+
+def _periods(
+    estimate: DisturbanceEstimate,
+    robot: RobotParams,
+    disturbance: dynamics.Disturbance,
+    periods: int,
+    seed: int,
+) -> None:
+    """Feed ``estimate`` the periods of random torques on ``robot`` under ``disturbance``."""
+    rng = np.random.default_rng(seed)
+    quadrature = dynamics.Quadrature.make(estimate.dt)
+    state = (0.0, 0.0, 0.0, 0.1, 0.0)
+    for k in range(periods):
+        torque = tuple(robot.torque_limit * rng.uniform(-0.2, 0.2, 2))
+        t0 = k * estimate.dt
+        after = dynamics.step(state, torque, t0, robot, disturbance, quadrature)
+        estimate.update(torque, state[3:], after[3:], t0)
+        state = after
+
+
+@pytest.mark.parametrize("amplitude", [(0.01, 0.01), (0.004, -0.006)])
+def test_disturbance_estimate_recovers_a_torque_disturbance(amplitude: tuple[float, float]) -> None:
+    task = _task("gym_cnc/Square-v0")
+    estimate = DisturbanceEstimate(task, frequency=2.0, prior=1e-3, forgetting=1.0, gains=False)
+    assert estimate.torques(0.0)[:2] == (0.0, 0.0)  # nothing seen: no disturbance
+    truth = dynamics.Disturbance("torque", amplitude, frequency=2.0, phase=0.7)
+    _periods(estimate, task.robot, truth, periods=12, seed=0)
+    assert estimate.ratios == (1.0, 1.0)
+    # The wheel torques the estimate predicts at any time are the true ones, up to the
+    # prior's pull (a sign flip of both the amplitude and the sine is the same torque).
+    w_1, w_2, phase = estimate.torques(3.0)
+    for s in np.linspace(0.0, 5.0, 11):
+        predicted = np.array([w_1, w_2]) * np.sin(2.0 * s + phase)
+        assert predicted == pytest.approx(truth.value(3.0 + s), abs=2e-5)
+
+
+def test_disturbance_estimate_with_gains_separates_mass_from_disturbance() -> None:
+    task = _task("gym_cnc/Square-v0")
+    light = task.robot.scaled(0.8)
+    estimate = DisturbanceEstimate(task, frequency=2.0, prior=1e-3, forgetting=1.0, gains=True)
+    truth = dynamics.Disturbance("torque", (0.01, 0.01), frequency=2.0, phase=-1.0)
+    _periods(estimate, light, truth, periods=30, seed=1)
+    # Mass and inertia x 0.8: ratio 1.25 on both axes; the torque disturbance is seen through
+    # the lighter robot, so the estimate (in nominal torques) is 1.25 times the true one.
+    for ratio in estimate.ratios:
+        assert ratio == pytest.approx(1.25, abs=2e-3)
+    w_1, w_2, phase = estimate.torques(0.0)
+    predicted = np.array([w_1, w_2]) * np.sin(phase)
+    assert predicted == pytest.approx(1.25 * np.array(truth.value(0.0)), abs=2e-4)
+
+
+def test_nmpc_observer_keeps_clear_under_a_torque_disturbance() -> None:
+    # Not a comparison scenario: the paper's square with its obstacle and a torque disturbance
+    # of 0.01 N·m per wheel (0.93 m/s² of forward acceleration) at phase 0.7.
+    def env() -> gym.Env[Any, Any]:
+        return gym.make(
+            "gym_cnc/Tracking-v0",
+            trajectory="square",
+            initial_pose=(0.0, -0.1, 0.0),
+            obstacles=[PAPER_OBSTACLES["square"]],
+            disturbance={"mode": "torque", "amplitude": (0.01, 0.01), "phase": 0.7},
+        )
+
+    for name in ("nmpc-nominal", "nmpc"):  # without the estimate, both collide
+        assert metrics(rollout(plain := env(), make_policy(name, plain), seed=None))["terminated"]
+    observer_env = env()
+    policy = make_policy("nmpc-observer", observer_env)
+    assert policy.options == NMPCOptions(disturbance_estimate=True)
+    observed = metrics(rollout(observer_env, policy, seed=None))
+    assert _completed(observed) and observed["min_clearance"] > 0.0
+    assert _mse_sum(observed) < 0.02
+    w_1, w_2, _ = policy.disturbance.torques(0.0)
+    assert abs(w_1) == pytest.approx(0.01, rel=1e-3) and abs(w_2) == pytest.approx(0.01, rel=1e-3)
+    with pytest.raises(ValueError, match="nmpc-observer fixes disturbance_estimate"):
+        make_policy("nmpc-observer", observer_env, disturbance_estimate=False)
 
 
 def _replayed(env_id: str, seed: int) -> tuple[dict[str, float], OraclePolicy]:
