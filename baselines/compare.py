@@ -98,8 +98,8 @@ QUICK_LEFT_OUT: tuple[str, ...] = (
     "cognitive-no-adaptation",
     "cognitive-no-replan",
     "cognitive-literal",
+    "nmpc-no-observer",
     "nmpc-nominal",
-    "nmpc-observer",
 )
 POLICY_GROUPS: dict[str, tuple[str, ...]] = {
     "all": tuple(POLICIES),

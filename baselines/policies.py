@@ -12,13 +12,12 @@ The registry maps a name to a factory ``(env, **options) -> policy``; every poli
   (eq. 22 off, Δk = 0); no PSO re-planning (eqs. 26–38: it follows the environment's reference,
   into any obstacle on it);
 * ``nmpc``: nonlinear model-predictive control on the nominal robot, with the obstacles as
-  constraints (``baselines.mpc.nmpc``, CasADi and IPOPT), predicting with the robot's
-  acceleration per torque estimated on line (``NMPCOptions.gain_adaptation``, the dev split's
-  choice);
-* ``nmpc-nominal``: ``nmpc`` predicting with the nominal robot (no on-line estimate);
-* ``nmpc-observer``: ``nmpc`` also predicting with a sinusoidal disturbance at the paper's
-  frequency whose amplitude and phase are estimated on line
+  constraints (``baselines.mpc.nmpc``, CasADi and IPOPT), predicting with two on-line
+  estimates, both the dev split's choice: the robot's acceleration per torque
+  (``NMPCOptions.gain_adaptation``) and a sinusoidal disturbance at the paper's frequency
   (``NMPCOptions.disturbance_estimate``);
+* ``nmpc-no-observer``: ``nmpc`` without the disturbance estimate;
+* ``nmpc-nominal``: ``nmpc`` without either estimate (it predicts with the nominal robot);
 * ``oracle``: the achievable limit, open-loop torques optimised in hindsight for the whole
   episode with the true robot and disturbance (``baselines.mpc.oracle``); not a controller;
 * ``ppo``, ``sac``, ``td3``: the shipped Stable-Baselines3 model trained on the env's own id
@@ -53,13 +52,13 @@ SCRIPTED: tuple[str, ...] = (
     "cognitive-literal",
     "backstepping",
     "nmpc",
+    "nmpc-no-observer",
     "nmpc-nominal",
-    "nmpc-observer",
 )
 # Names that are gone, with what to use instead.
 RENAMED: dict[str, str] = {
-    "nmpc-adaptive": "nmpc-adaptive is now nmpc: the dev split chose its gain adaptation as "
-    "nmpc's default (NMPCOptions.gain_adaptation); nmpc-nominal is the nmpc without it",
+    "nmpc-adaptive": "nmpc-adaptive is now nmpc-no-observer: the dev split chose its gain "
+    "adaptation and a disturbance estimate as nmpc's defaults; nmpc-nominal has neither",
 }
 RANDOM_ENV_ID = "gym_cnc/RandomTracking-v0"
 
@@ -99,20 +98,17 @@ def _nmpc(env: gym.Env[Any, Any], **options: Any) -> Any:
     return NMPCPolicy(env, options or None)
 
 
-def _nmpc_nominal(env: gym.Env[Any, Any], **options: Any) -> Any:
-    """``nmpc`` predicting with the nominal robot: no on-line gain ratios
-    (``NMPCOptions.gain_adaptation`` off)."""
-    if "gain_adaptation" in options:
-        raise ValueError("nmpc-nominal fixes gain_adaptation; do not pass it")
-    return _nmpc(env, **options, gain_adaptation=False)
+def _nmpc_variant(name: str, description: str, **fixed: bool) -> Callable[..., Any]:
+    """A factory of ``nmpc`` with the ``NMPCOptions`` fields ``fixed`` set."""
 
+    def factory(env: gym.Env[Any, Any], **options: Any) -> Any:
+        given = sorted(set(fixed) & set(options))
+        if given:
+            raise ValueError(f"{name} fixes {', '.join(given)}; do not pass it")
+        return _nmpc(env, **options, **fixed)
 
-def _nmpc_observer(env: gym.Env[Any, Any], **options: Any) -> Any:
-    """``nmpc`` with the on-line estimate of a sinusoidal disturbance
-    (``NMPCOptions.disturbance_estimate``)."""
-    if "disturbance_estimate" in options:
-        raise ValueError("nmpc-observer fixes disturbance_estimate; do not pass it")
-    return _nmpc(env, **options, disturbance_estimate=True)
+    factory.__doc__ = f"``nmpc`` {description}."
+    return factory
 
 
 def _oracle(env: gym.Env[Any, Any], **options: Any) -> Any:
@@ -154,8 +150,15 @@ POLICIES: dict[str, PolicyFactory] = {
     "cognitive-literal": _cognitive_literal,
     "backstepping": _backstepping,
     "nmpc": _nmpc,
-    "nmpc-nominal": _nmpc_nominal,
-    "nmpc-observer": _nmpc_observer,
+    "nmpc-no-observer": _nmpc_variant(
+        "nmpc-no-observer", "without the disturbance estimate", disturbance_estimate=False
+    ),
+    "nmpc-nominal": _nmpc_variant(
+        "nmpc-nominal",
+        "predicting with the nominal robot (no on-line estimate)",
+        gain_adaptation=False,
+        disturbance_estimate=False,
+    ),
     **{algo: _rl(algo) for algo in ALGOS},
     **{f"{algo}-random": _rl(algo, RANDOM_ENV_ID) for algo in ALGOS},
 }

@@ -383,8 +383,8 @@ def test_quick_leaves_out_the_variants_unless_named() -> None:
     assert set(QUICK_LEFT_OUT) <= set(every)
     assert quick == tuple(p for p in every if p not in QUICK_LEFT_OUT)
     assert {"oracle", "cognitive", "backstepping", "nmpc"} <= set(quick)
-    named, _ = select_policies(("nmpc-observer", "cognitive"), ("square",), quick=True)
-    assert named == ("cognitive", "nmpc-observer")
+    named, _ = select_policies(("nmpc-nominal", "cognitive"), ("square",), quick=True)
+    assert named == ("cognitive", "nmpc-nominal")
 
 
 def test_parse_args() -> None:

@@ -187,8 +187,8 @@ sys.addaudithook(lambda event, args: opened.append(str(args[0])) if event == "op
 from baselines.comparison.jobs import Job, run_job
 run_job(Job("cognitive", "square-obstacle-paper", 0))
 run_job(Job("nmpc", "square-obstacle-paper", 0))
+run_job(Job("nmpc-no-observer", "square-obstacle-paper", 0))
 run_job(Job("nmpc-nominal", "square-obstacle-paper", 0))
-run_job(Job("nmpc-observer", "square-obstacle-paper", 0))
 print("identifier.npz" in " ".join(opened), [p for p in opened if p.endswith("tuning.json")])
 """
     done = subprocess.run(

@@ -38,10 +38,10 @@ INPUTS: dict[str, str] = {
     "cognitive-no-adaptation": "observation + task (reference, obstacle vertices, nominal robot)",
     "cognitive-no-replan": "observation + task (reference, nominal robot)",
     "backstepping": "observation + task (reference, nominal robot)",
-    "nmpc": "observation + task (reference, obstacle vertices, nominal robot)",
-    "nmpc-nominal": "observation + task (reference, obstacle vertices, nominal robot)",
-    "nmpc-observer": "observation + task (reference, obstacle vertices, nominal robot)"
+    "nmpc": "observation + task (reference, obstacle vertices, nominal robot)"
     " + the disturbance's frequency",
+    "nmpc-no-observer": "observation + task (reference, obstacle vertices, nominal robot)",
+    "nmpc-nominal": "observation + task (reference, obstacle vertices, nominal robot)",
     "oracle": "task + the true robot and disturbance, the whole episode in advance (open loop)",
     "rl": "observation only (errors, preview, 5 range rays)",
 }

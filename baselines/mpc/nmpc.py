@@ -12,15 +12,15 @@ solves, with IPOPT through CasADi,
     subject to  s_{j+1} = step(s_j, τ_limit · u_j)          (eqs. 2–3, nominal robot)
                 face_clearance(p_j, obstacle) >= r + inflation   for j = 1 … N, every obstacle
 
-where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x, y)
-and u_{-1} the action applied at the previous step. ``step`` is the environment's own integrator
-(``baselines.mpc.model.period_step``) on the *nominal* robot of ``env.unwrapped.task``, its
-torques scaled by the on-line gain ratios below (by default) and with no disturbance unless one
-is estimated: the policy knows what ``cognitive`` knows (the task: reference, obstacle
-polygons, nominal robot) and nothing more. The reference is the environment's, not a
-re-planned one: the obstacle constraints make the detour. Samples past the end of the
-reference repeat its last. The heading cost 2 (1 - cos e) equals e² to fourth order and has no
-wrap.
+where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x,
+y) and u_{-1} the action applied at the previous step. ``step`` is the environment's own
+integrator (``baselines.mpc.model.period_step``) on the *nominal* robot of
+``env.unwrapped.task``, its torques scaled by the on-line gain ratios below and with the
+disturbance estimated below (both by default): the policy knows what ``cognitive`` knows (the
+task: reference, obstacle polygons, nominal robot) and nothing more, and assumes the paper's
+disturbance frequency. The reference is the environment's, not a re-planned one: the obstacle
+constraints make the detour. Samples past the end of the reference repeat its last. The heading
+cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
 
 Single shooting (the torques are the only unknowns) with exact Hessians; each solve starts from
 the previous solution shifted by one period (and its multipliers). The first action of the
@@ -34,16 +34,16 @@ nominal one on each axis, and the prediction applies the torques scaled by it
 (:func:`scaled_torques`); the bounds stay on the real torques. Only then do the ratios enter
 the solver's expression graph.
 
-**Disturbance estimate** (``NMPCOptions.disturbance_estimate``, off by default; on in the
-policy ``nmpc-observer``). The paper's disturbance is a sinusoid of known frequency (§4:
-w̄ = 0.01 sin 2t). :class:`DisturbanceEstimate` fits, from the same measured changes of
-(v, omega), an additive acceleration a(t) = α sin(f t) + β cos(f t) on each axis at the
-frequency ``disturbance_frequency`` (an internal model of the disturbance: its amplitude and
-phase are learnt, its frequency is the model's), and the prediction adds it to the wheel
-torques over the horizon (the ``"torque"`` disturbance of ``gym_cnc.dynamics``). A
-disturbance on the pose alone (the ``"velocity"`` mode) does not show in (v, omega) and is not
-estimated. With ``gain_adaptation`` also on, one least-squares fit estimates the gain ratio
-and the sinusoid of each axis together.
+**Disturbance estimate** (``NMPCOptions.disturbance_estimate``, on by default, the dev split's
+choice; off in the policies ``nmpc-no-observer`` and ``nmpc-nominal``). The paper's disturbance
+is a sinusoid of known frequency (§4: w̄ = 0.01 sin 2t). :class:`DisturbanceEstimate` fits,
+from the same measured changes of (v, omega), an additive acceleration a(t) = α sin(f t) + β
+cos(f t) on each axis at the frequency ``disturbance_frequency`` (an internal model of the
+disturbance: its amplitude and phase are learnt, its frequency is the model's), and the
+prediction adds it to the wheel torques over the horizon (the ``"torque"`` disturbance of
+``gym_cnc.dynamics``). A disturbance on the pose alone (the ``"velocity"`` mode) does not show
+in (v, omega) and is not estimated. With ``gain_adaptation`` also on, one least-squares fit
+estimates the gain ratio and the sinusoid of each axis together.
 
 **Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
 ``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
@@ -129,7 +129,7 @@ class NMPCOptions:
     gain_adaptation: bool = True
     adaptation_prior: float = 1e-3
     adaptation_forgetting: float = 1.0
-    disturbance_estimate: bool = False
+    disturbance_estimate: bool = True
     disturbance_frequency: float = 2.0
     disturbance_prior: float = 1e-3
     disturbance_forgetting: float = 1.0
@@ -462,6 +462,15 @@ class NMPCPolicy(_TaskPolicy):
         self.fallbacks = 0
         self.solve_status = []
 
+    @property
+    def ratios(self) -> tuple[float, float]:
+        """The gain ratios (rho_v, rho_omega) the prediction uses: the joint fit's with the
+        disturbance estimate on, :class:`GainEstimate`'s without; (1, 1) with
+        ``gain_adaptation`` off."""
+        if not self.options.gain_adaptation:
+            return 1.0, 1.0
+        return (self.disturbance if self.options.disturbance_estimate else self.gains).ratios
+
     # -- acting --------------------------------------------------------------------------
 
     def _solve(
@@ -522,8 +531,7 @@ class NMPCPolicy(_TaskPolicy):
             else:
                 self.gains.update(torque, self._velocity, velocity)
         if opt.gain_adaptation:
-            estimate = self.disturbance if opt.disturbance_estimate else self.gains
-            params = np.concatenate([params, estimate.ratios])
+            params = np.concatenate([params, self.ratios])
         if opt.disturbance_estimate:
             params = np.concatenate(
                 [params, self.disturbance.torques(self.k * self.task.control_dt)]

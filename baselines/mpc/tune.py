@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from baselines import files
 from baselines.cognitive.tune import Score, dev_scenarios, score
-from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+from baselines.comparison.scenarios import DEV_SCENARIOS, EPISODES, SCENARIOS
 from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
 from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
@@ -78,8 +78,9 @@ class Args:
     on"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     """dev scenarios; any other split is refused"""
-    episodes: int = 3
-    """episodes per scenario (its first episode seeds)"""
+    episodes: int = EPISODES
+    """episodes per scenario (its first episode seeds); the default is every episode the
+    comparison scores a dev scenario on"""
     workers: int | None = None
     """worker processes (default: os.cpu_count()); 1 runs everything in this process"""
     out: str = DEFAULT_OUT

@@ -167,27 +167,38 @@ def test_gain_estimate_is_clipped_and_scaled_torques_match_the_ratios() -> None:
     assert right - left == pytest.approx(0.5 * 0.2)
 
 
-def test_nmpc_gain_adaptation_runs_and_sees_a_lighter_robot() -> None:
+@pytest.mark.parametrize("observer", [False, True])
+def test_nmpc_gain_adaptation_runs_and_sees_a_lighter_robot(observer: bool) -> None:
     robot = RobotParams()
     env = gym.make("gym_cnc/Square-v0", robot=robot.scaled(0.8), nominal_robot=robot)
-    policy = NMPCPolicy(env, NMPCOptions(gain_adaptation=True))
+    policy = NMPCPolicy(env, NMPCOptions(gain_adaptation=True, disturbance_estimate=observer))
     episode = rollout(env, policy, seed=0)
     assert _completed(metrics(episode))
     # Mass and inertia x 0.8: the true ratio is 1.25 on both axes. Turning is excited at every
-    # corner; the square's speed barely changes, so the linear ratio stays near the prior's 1.
-    linear, angular = policy.gains.ratios
+    # corner; the square's speed barely changes, so the linear ratio stays nearer the prior's 1
+    # (GainEstimate without the observer, the joint fit with it).
+    linear, angular = policy.ratios
+    assert policy.ratios == (policy.disturbance if observer else policy.gains).ratios
     assert 1.24 < angular < 1.26
     assert 1.0 < linear < angular
+    assert NMPCPolicy(env, NMPCOptions(gain_adaptation=False)).ratios == (1.0, 1.0)
 
 
-def test_nmpc_adapts_its_gains_and_nmpc_nominal_does_not() -> None:
+def test_nmpc_estimates_and_its_variants_do_not() -> None:
     env = gym.make("gym_cnc/Square-v0")
-    assert make_policy("nmpc", env).options.gain_adaptation  # the dev split's choice
+    default = make_policy("nmpc", env).options  # both estimates: the dev split's choice
+    assert default.gain_adaptation and default.disturbance_estimate
     policy = make_policy("nmpc-nominal", env, horizon=6)
-    assert policy.options == NMPCOptions(horizon=6, gain_adaptation=False)
-    with pytest.raises(ValueError, match="nmpc-nominal fixes gain_adaptation"):
-        make_policy("nmpc-nominal", env, gain_adaptation=True)
-    with pytest.raises(ValueError, match="nmpc-adaptive is now nmpc"):
+    assert policy.options == NMPCOptions(
+        horizon=6, gain_adaptation=False, disturbance_estimate=False
+    )
+    policy = make_policy("nmpc-no-observer", env)
+    assert policy.options == NMPCOptions(disturbance_estimate=False)
+    with pytest.raises(ValueError, match="nmpc-nominal fixes disturbance_estimate, gain_adapt"):
+        make_policy("nmpc-nominal", env, gain_adaptation=True, disturbance_estimate=True)
+    with pytest.raises(ValueError, match="nmpc-no-observer fixes disturbance_estimate"):
+        make_policy("nmpc-no-observer", env, disturbance_estimate=True)
+    with pytest.raises(ValueError, match="nmpc-adaptive is now nmpc-no-observer"):
         make_policy("nmpc-adaptive", env)
 
 
@@ -241,7 +252,7 @@ def test_disturbance_estimate_with_gains_separates_mass_from_disturbance() -> No
     assert predicted == pytest.approx(1.25 * np.array(truth.value(0.0)), abs=2e-4)
 
 
-def test_nmpc_observer_keeps_clear_under_a_torque_disturbance() -> None:
+def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     # Not a comparison scenario: the paper's square with its obstacle and a torque disturbance
     # of 0.01 N·m per wheel (0.93 m/s² of forward acceleration) at phase 0.7.
     def env() -> gym.Env[Any, Any]:
@@ -253,18 +264,15 @@ def test_nmpc_observer_keeps_clear_under_a_torque_disturbance() -> None:
             disturbance={"mode": "torque", "amplitude": (0.01, 0.01), "phase": 0.7},
         )
 
-    for name in ("nmpc-nominal", "nmpc"):  # without the estimate, both collide
+    for name in ("nmpc-nominal", "nmpc-no-observer"):  # without the estimate, both collide
         assert metrics(rollout(plain := env(), make_policy(name, plain), seed=None))["terminated"]
     observer_env = env()
-    policy = make_policy("nmpc-observer", observer_env)
-    assert policy.options == NMPCOptions(disturbance_estimate=True)
+    policy = make_policy("nmpc", observer_env)
     observed = metrics(rollout(observer_env, policy, seed=None))
     assert _completed(observed) and observed["min_clearance"] > 0.0
     assert _mse_sum(observed) < 0.02
     w_1, w_2, _ = policy.disturbance.torques(0.0)
     assert abs(w_1) == pytest.approx(0.01, rel=1e-3) and abs(w_2) == pytest.approx(0.01, rel=1e-3)
-    with pytest.raises(ValueError, match="nmpc-observer fixes disturbance_estimate"):
-        make_policy("nmpc-observer", observer_env, disturbance_estimate=False)
 
 
 def _replayed(env_id: str, seed: int) -> tuple[dict[str, float], OraclePolicy]:
