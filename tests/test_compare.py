@@ -18,6 +18,7 @@ from baselines.comparison import jobs, report, summary
 from baselines.comparison.jobs import SCRIPTED
 from baselines.comparison.scenarios import (
     DEV_SCENARIOS,
+    FIRST_DEV_SCENARIOS,
     PAPER_SCENARIOS,
     QUICK_EPISODES,
     QUICK_SCENARIOS,
@@ -130,7 +131,8 @@ def test_no_shipped_model_was_selected_on_a_test_scenario() -> None:
             continue  # the last model: nothing was selected
         if "selected_on" in meta:
             assert meta["run"]["eval_on"] == "dev" and meta["selected_on"], meta_file
-            assert set(meta["selected_on"]) <= set(DEV_SCENARIOS), meta_file
+            # ... and on the dev scenarios training evaluates on, which the later ninth is not.
+            assert set(meta["selected_on"]) <= set(FIRST_DEV_SCENARIOS), meta_file
         else:  # selected before the dev split, on reset seeds of the training id itself
             assert meta["args"]["env"] not in test_ids, meta_file
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from baselines.comparison.scenarios import DEV_SCENARIOS, EPISODES, SCENARIOS
 from baselines.mpc import tune
 from baselines.mpc.nmpc import NMPCOptions
 
@@ -22,7 +23,12 @@ def test_the_defaults_are_the_tuned_choice() -> None:
     # The shipped record is the tuner's full default grid on every dev scenario.
     grid = tune.Args()
     assert record["grid"] == {name: list(getattr(grid, name)) for name in tune.TUNED}
-    assert record["scenarios"] == list(grid.scenarios)
+    assert record["scenarios"] == list(grid.scenarios) == list(DEV_SCENARIOS)
+    # Every episode the comparison scores a dev scenario on, so that the comparison's dev
+    # rows show nothing the tuner did not see.
+    assert grid.episodes == EPISODES
+    for name, seeds in record["seeds"].items():
+        assert seeds == list(SCENARIOS[name].seeds), name
     assert record["command"] == tune.PROG
 
 
