@@ -77,7 +77,7 @@ _SOLVERS = model.SolverCache()
 
 @dataclasses.dataclass(frozen=True)
 class NMPCOptions:
-    """Settings of :class:`NMPCPolicy` (defaults chosen on the dev split; docs/controller.md).
+    """Settings of :class:`NMPCPolicy` (defaults chosen on the dev split; docs/references.md).
 
     Attributes:
         horizon: N, control periods predicted (each ``control_dt`` long), >= 1.
