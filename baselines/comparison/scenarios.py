@@ -253,7 +253,7 @@ _DEV: tuple[ComparisonScenario, ...] = (
         "Velocity disturbance 0.02 sin 2t (2× the paper's)",
         {**_LEMNISCATE_OBSTACLE, **_disturbance("velocity", 0.02)},
     ),
-    # Added after the others (see FIRST_DEV_SCENARIOS): the only dev scenario with a
+    # Added after the others (LATER_DEV_SCENARIOS): the only dev scenario with a
     # disturbance that changes v, on which an estimate of it can be chosen.
     ComparisonScenario(
         "dev-square-obstacle-torque-disturbed",
@@ -422,11 +422,14 @@ _TEST: tuple[ComparisonScenario, ...] = (
 
 SCENARIOS: dict[str, ComparisonScenario] = {s.name: s for s in (*_TEST, *_DEV)}
 DEV_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _DEV)
-# The dev split before dev-square-obstacle-torque-disturbed was added: what every shipped RL
-# model's ``keep: best`` evaluations and the cognitive tuner's defaults were chosen on. RL
-# training keeps evaluating on these, so that a retrained seed is selected as the shipped
-# ones were.
-FIRST_DEV_SCENARIOS: tuple[str, ...] = DEV_SCENARIOS[:8]
+# Dev scenarios added after the first models and defaults were chosen (see below).
+LATER_DEV_SCENARIOS: tuple[str, ...] = ("dev-square-obstacle-torque-disturbed",)
+# The dev split before those: what every shipped RL model's ``keep: best`` evaluations and the
+# cognitive tuner's defaults were chosen on. RL training keeps evaluating on these, so that a
+# retrained seed is selected as the shipped ones were.
+FIRST_DEV_SCENARIOS: tuple[str, ...] = tuple(
+    name for name in DEV_SCENARIOS if name not in LATER_DEV_SCENARIOS
+)
 TEST_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST)
 PAPER_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST if s.paper)
 GENERALISATION_SCENARIOS: tuple[str, ...] = tuple(s.name for s in _TEST if not s.paper)

@@ -189,17 +189,37 @@ def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
     return np.asarray(effort, dtype=np.float32)
 
 
-def full_torque_changes(task: Task) -> tuple[float, float]:
-    """The change of v [m/s] and of omega [rad/s] over one period at full torque on both wheels
-    (the same way for v, opposite ways for omega), on the nominal robot: the scale of
-    :class:`GainEstimate` and :class:`DisturbanceEstimate`."""
-    limit = task.robot.torque_limit
-    linear = dynamics.accelerations(limit, limit, task.robot)[0]
-    angular = dynamics.accelerations(-limit, limit, task.robot)[1]
-    return linear * task.control_dt, angular * task.control_dt
+class _PeriodFit:
+    """What :class:`GainEstimate` and :class:`DisturbanceEstimate` share: the measured and the
+    nominal change of (v, omega) over each period, in units of s, the change at full torque on
+    both wheels (the same way for v, opposite ways for omega) over one period on the nominal
+    robot; and the prior's weight w_0 and the forgetting factor λ of their fits."""
+
+    def __init__(self, task: Task, prior: float, forgetting: float) -> None:
+        self.robot, self.dt = task.robot, task.control_dt
+        limit = self.robot.torque_limit
+        linear = dynamics.accelerations(limit, limit, self.robot)[0]
+        angular = dynamics.accelerations(-limit, limit, self.robot)[1]
+        self.scales = (linear * self.dt, angular * self.dt)
+        self.prior = prior
+        self.forgetting = forgetting
+
+    def changes(
+        self,
+        torque: tuple[float, float],
+        before: tuple[float, float],
+        after: tuple[float, float],
+    ) -> list[tuple[float, float]]:
+        """Per axis (v, omega), (x, y): the nominal change for ``torque`` [N·m] and the measured
+        one from ``before`` to ``after``, both divided by s."""
+        nominal = [a * self.dt for a in dynamics.accelerations(torque[0], torque[1], self.robot)]
+        return [
+            (nominal[axis] / self.scales[axis], (after[axis] - before[axis]) / self.scales[axis])
+            for axis in range(2)
+        ]
 
 
-class GainEstimate:
+class GainEstimate(_PeriodFit):
     """How much of the nominal robot's acceleration per torque the real robot shows, per axis.
 
     With the torque held over a period, eq. 3 (``gym_cnc.dynamics.accelerations``) changes v
@@ -219,10 +239,7 @@ class GainEstimate:
     LOW, HIGH = 0.5, 2.0
 
     def __init__(self, task: Task, prior: float, forgetting: float) -> None:
-        self.robot, self.dt = task.robot, task.control_dt
-        self.scales = full_torque_changes(task)
-        self.prior = prior
-        self.forgetting = forgetting
+        super().__init__(task, prior, forgetting)
         self.sums = np.zeros((2, 2))  # per axis: Σ x y / s², Σ x² / s²
 
     def update(
@@ -232,10 +249,7 @@ class GainEstimate:
         after: tuple[float, float],
     ) -> None:
         """Add one period: the torque applied [N·m] and (v, omega) at its start and end."""
-        nominal = [a * self.dt for a in dynamics.accelerations(torque[0], torque[1], self.robot)]
-        for axis in range(2):
-            x = nominal[axis] / self.scales[axis]
-            y = (after[axis] - before[axis]) / self.scales[axis]
+        for axis, (x, y) in enumerate(self.changes(torque, before, after)):
             self.sums[axis] = self.forgetting * self.sums[axis] + (x * y, x * x)
 
     @property
@@ -255,7 +269,7 @@ def scaled_torques(torque: tuple[Any, Any], ratios: tuple[Any, Any]) -> tuple[An
     return common - differential, common + differential
 
 
-class DisturbanceEstimate:
+class DisturbanceEstimate(_PeriodFit):
     """A sinusoidal acceleration of known frequency on each axis, learnt from (v, omega).
 
     For period k, from t_k to t_k + dt with the torque held, let x_k be the change of v (of
@@ -285,11 +299,8 @@ class DisturbanceEstimate:
     def __init__(
         self, task: Task, frequency: float, prior: float, forgetting: float, gains: bool
     ) -> None:
-        self.robot, self.dt = task.robot, task.control_dt
-        self.scales = full_torque_changes(task)
+        super().__init__(task, prior, forgetting)
         self.frequency = frequency
-        self.prior = prior
-        self.forgetting = forgetting
         self.gains = gains
         n = 3 if gains else 2
         self.mean = np.array([1.0, 0.0, 0.0] if gains else [0.0, 0.0])  # the prior
@@ -312,11 +323,8 @@ class DisturbanceEstimate:
     ) -> None:
         """Add one period: the torque applied [N·m], (v, omega) at its start and end, and the
         time of its start [s]."""
-        nominal = [a * self.dt for a in dynamics.accelerations(torque[0], torque[1], self.robot)]
         sine, cosine = self.regressors(t0)
-        for axis in range(2):
-            x = nominal[axis] / self.scales[axis]
-            y = (after[axis] - before[axis]) / self.scales[axis]
+        for axis, (x, y) in enumerate(self.changes(torque, before, after)):
             phi = np.array([x, sine, cosine] if self.gains else [sine, cosine])
             target = y if self.gains else y - x
             self.information[axis] = self.forgetting * self.information[axis] + np.outer(phi, phi)
