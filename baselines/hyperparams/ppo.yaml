@@ -14,6 +14,17 @@
 # - net_arch 64-64: enough for a 21-input tracking law, and a small shipped file.
 # - keep: best on the dev scenarios derived from the id (2 episodes each): an evaluation with a
 #   collision or an early end ranks below any clean one, then the MSE sum.
+# - Checked on dev and not adopted (seed 0, everything else as below; the square's MSE θ, which
+#   its corners dominate, is above the RL target, a quarter of Table 1's 0.0317):
+#   - Square-v0 with the reward's heading weight 1.0 instead of 0.25: best dev evaluation
+#     (0.0018, 0.0022, 0.033) at 90 k steps, and worse from there to 150 k (θ 0.045), against
+#     (0.0002, 0.0007, 0.022) for the shipped seed 0.
+#   - Square-v0 with velocity mode's max_turn_rate 2.0 or 2.5 rad/s instead of 1.5 (full
+#     differential torque turns at up to 2.2 rad/s²): best (0.0007, 0.0012, 0.018) and
+#     (0.0009, 0.0015, 0.020), both at 90-100 k steps; one seed, within what seeds differ by.
+#   - RandomTracking-v0 ending the training episode on contact, or the collision weight 50
+#     instead of 10: the share of failed dev episodes over 25-250 k steps was 0-31 % and
+#     0-31 %, against 0-50 % for the shipped seed 0 over 25-400 k; neither is cleaner.
 default:
   timesteps: 150000
   n_envs: 4

@@ -115,13 +115,13 @@ class NMPCOptions:
         disturbance_forgetting: its forgetting factor per period, in (0, 1].
     """
 
-    horizon: int = 10
+    horizon: int = 6
     position_weight: float = 1.0
-    heading_weight: float = 0.1
-    velocity_weight: float = 0.1
+    heading_weight: float = 0.03
+    velocity_weight: float = 0.03
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
-    inflation: float = 0.02
+    inflation: float = 0.01
     sharpness: float = 60.0
     max_iter: int = 100
     detour_range: float = 0.3

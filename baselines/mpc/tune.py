@@ -15,6 +15,10 @@ The chosen candidate's settings are what ``NMPCOptions`` defaults to; the test
 Markdown block of ``docs/references.md`` between :data:`DOC_BEGIN` and :data:`DOC_END`. Every
 episode is deterministic, so the same command writes the same files whatever ``--workers``.
 
+The default grid fixes both estimates on, as an earlier, wider grid over them chose
+(:data:`ESTIMATES_GRID`; :data:`ESTIMATES_COMMAND` rewrites its record,
+``baselines/mpc/data/tuning-estimates.json``, and its block of ``docs/references.md``).
+
 Examples::
 
     python -m baselines.mpc.tune
@@ -45,6 +49,7 @@ from gym_cnc.evaluation import metrics, rollout
 
 DEFAULT_OUT = "baselines/mpc/data/tuning.json"
 DEFAULT_DOC = "docs/references.md"
+DOC_BLOCK = "nmpc-tune"
 DOC_BEGIN = "<!-- nmpc-tune:begin -->"
 DOC_END = "<!-- nmpc-tune:end -->"
 PROG = "python -m baselines.mpc.tune"
@@ -57,6 +62,18 @@ TUNED = (
     "disturbance_estimate",
 )
 KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
+# The earlier grid, which chose the two on-line estimates (both on) that the default grid
+# keeps; :data:`ESTIMATES_COMMAND` rewrites its record and its block of docs/references.md.
+ESTIMATES_GRID: dict[str, tuple[Any, ...]] = {
+    "horizon": (6, 10),
+    "heading_weight": (0.1,),
+    "velocity_weight": (0.1, 1.0),
+    "inflation": (0.02, 0.04),
+    "gain_adaptation": (False, True),
+    "disturbance_estimate": (False, True),
+}
+ESTIMATES_OUT = "baselines/mpc/data/tuning-estimates.json"
+ESTIMATES_BLOCK = "nmpc-tune-estimates"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,17 +82,18 @@ class Args:
 
     horizon: tuple[int, ...] = (6, 10)
     """horizons N to try [control periods]"""
-    heading_weight: tuple[float, ...] = (0.1,)
+    heading_weight: tuple[float, ...] = (0.03, 0.1)
     """heading weights w_θ to try"""
-    velocity_weight: tuple[float, ...] = (0.1, 1.0)
+    velocity_weight: tuple[float, ...] = (0.03, 0.1)
     """velocity weights w_v to try"""
-    inflation: tuple[float, ...] = (0.02, 0.04)
+    inflation: tuple[float, ...] = (0.01, 0.02)
     """obstacle inflations to try [m]"""
-    gain_adaptation: tuple[bool, ...] = (False, True)
-    """the on-line gain ratio estimate (NMPCOptions.gain_adaptation) off and on"""
-    disturbance_estimate: tuple[bool, ...] = (False, True)
-    """the on-line sinusoidal disturbance estimate (NMPCOptions.disturbance_estimate) off and
-    on"""
+    gain_adaptation: tuple[bool, ...] = (True,)
+    """the on-line gain ratio estimate (NMPCOptions.gain_adaptation): on, as the estimates'
+    grid (:data:`ESTIMATES_GRID`) chose"""
+    disturbance_estimate: tuple[bool, ...] = (True,)
+    """the on-line sinusoidal disturbance estimate (NMPCOptions.disturbance_estimate): on, as
+    the estimates' grid chose"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     """dev scenarios; any other split is refused"""
     episodes: int = EPISODES
@@ -87,6 +105,8 @@ class Args:
     """JSON file to write"""
     doc: str | None = DEFAULT_DOC
     """Markdown file whose block between the tune markers is rewritten (--no-doc: none)"""
+    block: str = DOC_BLOCK
+    """name of that block: its markers are <!-- NAME:begin --> and <!-- NAME:end -->"""
     progress: bool = True
     """show a progress bar"""
 
@@ -168,8 +188,9 @@ def main(args: Args) -> dict[str, Any]:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     seeds = dev_scenarios(args.scenarios, args.episodes)
     doc = Path(args.doc) if args.doc is not None else None
+    begin, end = markers(args.block)
     if doc is not None:
-        files.marked_block(doc, DOC_BEGIN, DOC_END)  # fail before the episodes, not after
+        files.marked_block(doc, begin, end)  # fail before the episodes, not after
     grid = candidates(args)
     jobs = [(c, name, seed) for c in grid for name, ss in seeds.items() for seed in ss]
     workers = args.workers or os.cpu_count() or 1
@@ -216,14 +237,20 @@ def main(args: Args) -> dict[str, Any]:
     }
     files.write_text(args.out, json.dumps(record, indent=2, allow_nan=True) + "\n")
     if doc is not None:
-        files.replace_block(doc, DOC_BEGIN, DOC_END, doc_lines(record))
+        files.replace_block(doc, begin, end, doc_lines(record))
     print("\n".join(doc_lines(record)))
     print(f"wrote {args.out} in {time.perf_counter() - start:.0f} s", file=sys.stderr)
     return record
 
 
+def markers(block: str) -> tuple[str, str]:
+    """The begin and end markers of the Markdown block named ``block``."""
+    return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+
+
 def command_line(args: Args) -> str:
-    """The command that reproduces ``args``' files."""
+    """The command that reproduces ``args``' files (``--out`` and ``--block`` where not the
+    defaults; ``--doc``, ``--workers`` and ``--progress`` change no file's content)."""
     default = Args()
     parts = [PROG]
     for name in (*TUNED, "scenarios"):
@@ -231,9 +258,15 @@ def command_line(args: Args) -> str:
         if tuple(value) != tuple(getattr(default, name)):
             shown = " ".join(_shown(v) for v in value)
             parts.append(f"--{name.replace('_', '-')} {shown}")
-    if args.episodes != default.episodes:
-        parts.append(f"--episodes {args.episodes}")
+    for name in ("episodes", "out", "block"):
+        if getattr(args, name) != getattr(default, name):
+            parts.append(f"--{name} {getattr(args, name)}")
     return " ".join(parts)
+
+
+ESTIMATES_COMMAND = command_line(
+    Args(**ESTIMATES_GRID, out=ESTIMATES_OUT, block=ESTIMATES_BLOCK)  # type: ignore[arg-type]
+)
 
 
 if __name__ == "__main__":

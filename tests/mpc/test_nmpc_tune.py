@@ -32,10 +32,30 @@ def test_the_defaults_are_the_tuned_choice() -> None:
     assert record["command"] == tune.PROG
 
 
-def test_the_doc_block_is_the_record() -> None:
-    record = json.loads((ROOT / tune.DEFAULT_OUT).read_text(encoding="utf-8"))
+def test_the_estimates_grid_chose_what_the_default_grid_keeps() -> None:
+    record = json.loads((ROOT / tune.ESTIMATES_OUT).read_text(encoding="utf-8"))
+    assert record["grid"] == {name: list(values) for name, values in tune.ESTIMATES_GRID.items()}
+    assert record["command"] == tune.ESTIMATES_COMMAND
+    assert record["scenarios"] == list(DEV_SCENARIOS)
+    args = tune.parse_args(tune.ESTIMATES_COMMAND.split()[3:])
+    assert {name: getattr(args, name) for name in tune.TUNED} == tune.ESTIMATES_GRID
+    assert (args.out, args.block) == (tune.ESTIMATES_OUT, tune.ESTIMATES_BLOCK)
+    # Both estimates were chosen on; the default grid fixes them so.
+    grid = tune.Args()
+    for name in ("gain_adaptation", "disturbance_estimate"):
+        assert record["chosen"][name] is True
+        assert getattr(grid, name) == (True,)
+
+
+@pytest.mark.parametrize(
+    ("out", "block"),
+    [(tune.DEFAULT_OUT, tune.DOC_BLOCK), (tune.ESTIMATES_OUT, tune.ESTIMATES_BLOCK)],
+)
+def test_the_doc_block_is_the_record(out: str, block: str) -> None:
+    record = json.loads((ROOT / out).read_text(encoding="utf-8"))
     text = (ROOT / tune.DEFAULT_DOC).read_text(encoding="utf-8").split("\n")
-    first, last = text.index(tune.DOC_BEGIN), text.index(tune.DOC_END)
+    begin, end = tune.markers(block)
+    first, last = text.index(begin), text.index(end)
     assert text[first + 1 : last] == tune.doc_lines(record)
 
 
@@ -48,7 +68,12 @@ def test_refuses_a_test_scenario(tmp_path: Path) -> None:
 
 def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
     doc = tmp_path / "doc.md"
-    doc.write_text(f"before\n{tune.DOC_BEGIN}\nold\n{tune.DOC_END}\nafter\n", encoding="utf-8")
+    begin, end = tune.markers("small-block")
+    # Another tuner's block in the same file is left alone.
+    doc.write_text(
+        f"before\n{begin}\nold\n{end}\n{tune.DOC_BEGIN}\nkept\n{tune.DOC_END}\nafter\n",
+        encoding="utf-8",
+    )
     args = tune.Args(
         horizon=(4, 6),
         heading_weight=(0.1,),
@@ -61,6 +86,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
         workers=1,
         out=str(tmp_path / "t.json"),
         doc=str(doc),
+        block="small-block",
         progress=False,
     )
     record = tune.main(args)
@@ -70,9 +96,12 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "t.json").read_text(encoding="utf-8")) == record
     lines = doc.read_text(encoding="utf-8").split("\n")
     assert lines[0] == "before" and lines[-2] == "after"
-    assert lines[2 : lines.index(tune.DOC_END)] == tune.doc_lines(record)
+    assert lines[2 : lines.index(end)] == tune.doc_lines(record)
+    assert lines[lines.index(tune.DOC_BEGIN) + 1] == "kept"
+    assert "--block small-block" in record["command"]
     assert "--horizon 4 6" in record["command"]
-    assert "--gain-adaptation on" in record["command"]
+    assert "--disturbance-estimate off" in record["command"]
+    assert f"--out {tmp_path / 't.json'}" in record["command"]
     assert tune.parse_args(record["command"].split()[3:]) == dataclasses.replace(
-        args, out=tune.DEFAULT_OUT, doc=tune.DEFAULT_DOC, workers=None, progress=True
+        args, doc=tune.DEFAULT_DOC, workers=None, progress=True
     )

@@ -270,7 +270,8 @@ def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     policy = make_policy("nmpc", observer_env)
     observed = metrics(rollout(observer_env, policy, seed=None))
     assert _completed(observed) and observed["min_clearance"] > 0.0
-    assert _mse_sum(observed) < 0.02
+    # It tracks: position within 0.01 m² (the tuner ranks on it), heading within 0.1 rad².
+    assert observed["mse_x"] + observed["mse_y"] < 0.01 and observed["mse_theta"] < 0.1
     w_1, w_2, _ = policy.disturbance.torques(0.0)
     assert abs(w_1) == pytest.approx(0.01, rel=1e-3) and abs(w_2) == pytest.approx(0.01, rel=1e-3)
 
