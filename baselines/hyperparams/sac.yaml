@@ -6,7 +6,7 @@
 #   (v, omega) and a servo turns the command into wheel torques.
 # - One gradient step per environment step with 64-64 networks: SAC's cost is the gradient
 #   steps (~150 steps/s on a free core, far fewer on a shared one), so the budget is small:
-#   12 k steps on the paths without obstacle. Seed 0 of `python -m baselines.rl.sweep --algos
+#   12 k steps on the lemniscate (40 k on the square: see its section). Seed 0 of `python -m baselines.rl.sweep --algos
 #   sac --envs gym_cnc/Lemniscate-v0 gym_cnc/Square-v0 --seeds 0 --ship` evaluated at dev
 #   lemniscate MSE (0.0017, 0.0021, 0.025) after 6 k steps and (0.0005, 0.0015, 0.009) after
 #   8 k (the one shipped, keep: best), and at dev square (0.0043, 0.0042, 0.061) after 10 k and
@@ -67,6 +67,15 @@ default:
 # LemniscateObstacle-v0 it failed 5 of 6 dev episodes at 1 k and was clean from 3 k with θ MSE
 # 0.10-0.53 (at 5 k: 0.011, 0.020, 0.13); on SquareObstacle-v0 it failed at least 3 of 6 dev
 # episodes in every evaluation.
+# Square-v0: 40 k steps. SAC seed 0 at 40 k (dev square, every 2 k) kept its 26 k evaluation,
+# MSE (0.0040, 0.0033, 0.027), against (0.0099, 0.0094, 0.049) for the 12 k budget; its dev
+# MSE θ still moved between 0.027 and 0.36 from one evaluation to the next after 12 k. Over
+# seeds 0-4 at 40 k (`python -m baselines.rl.sweep --algos sac td3 --envs gym_cnc/Square-v0
+# --seeds 0 1 2 3 4`) the kept dev θ was 0.027-0.081, median 0.039 (12 k: 0.033-0.066, median
+# 0.062); seed 4's best, (0.018, 0.016, 0.081), is worse than its 12 k run's (these runs are
+# not the 12 k runs continued: the same seed and settings gave other numbers on this machine).
+gym_cnc/Square-v0:
+  timesteps: 40000
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}

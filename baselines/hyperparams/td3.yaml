@@ -3,7 +3,7 @@
 # Why these values (every check was scored on the dev scenarios that train.py evaluates on,
 # eval_on: dev, never on a test one):
 # - The same action mode, budget, networks, learning rate, horizon and selection rule as
-#   sac.yaml (velocity mode, 12 k steps on the paths without obstacle; from scratch and
+#   sac.yaml (velocity mode, 12 k steps on the lemniscate, 40 k on the square; from scratch and
 #   without collision termination on the obstacle paths, 40 k steps on both; keep: best on
 #   dev), so that the two
 #   off-policy methods differ only in the algorithm. These values were chosen for SAC, not
@@ -59,6 +59,10 @@ default:
 # and 40 k steps (seeds 0-3) with MSE x 0.0055-0.025, y 0.0099-0.048, θ 0.071-0.11; seed 4 kept
 # its 10 k one (x 0.012, y 0.014, θ 0.44), as the 15 k run did: of its later evaluations only
 # the 18 k one was clean, with a larger MSE sum.
+# Square-v0: 40 k steps, as sac.yaml (chosen on SAC's seed 0). Seeds 0-4 kept dev θ
+# 0.027-0.064, median 0.039, x and y 0.0026-0.019 (12 k: θ 0.05-0.16).
+gym_cnc/Square-v0:
+  timesteps: 40000
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
