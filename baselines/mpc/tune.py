@@ -50,8 +50,14 @@ from gym_cnc.evaluation import metrics, rollout
 DEFAULT_OUT = "baselines/mpc/data/tuning.json"
 DEFAULT_DOC = "docs/references.md"
 DOC_BLOCK = "nmpc-tune"
-DOC_BEGIN = "<!-- nmpc-tune:begin -->"
-DOC_END = "<!-- nmpc-tune:end -->"
+
+
+def markers(block: str) -> tuple[str, str]:
+    """The begin and end markers of the Markdown block named ``block``."""
+    return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+
+
+DOC_BEGIN, DOC_END = markers(DOC_BLOCK)
 PROG = "python -m baselines.mpc.tune"
 TUNED = (
     "horizon",
@@ -241,11 +247,6 @@ def main(args: Args) -> dict[str, Any]:
     print("\n".join(doc_lines(record)))
     print(f"wrote {args.out} in {time.perf_counter() - start:.0f} s", file=sys.stderr)
     return record
-
-
-def markers(block: str) -> tuple[str, str]:
-    """The begin and end markers of the Markdown block named ``block``."""
-    return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
 
 
 def command_line(args: Args) -> str:
