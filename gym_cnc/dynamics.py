@@ -327,6 +327,7 @@ def step(
     disturbance: Disturbance | DisturbanceRows,
     quadrature: Quadrature,
     xp: ModuleType = math,
+    duration: Any = None,
 ) -> tuple[Any, Any, Any, Any, Any]:
     """Advance the robot over one control period with the wheel torques held.
 
@@ -342,13 +343,25 @@ def step(
             :class:`DisturbanceRows` of one amplitude and phase per row.
         quadrature: nodes over the period; its ``dt`` is the control period [s].
         xp: ``math`` for floats, ``numpy`` for arrays.
+        duration: None for the whole period; else the state after only the first ``duration``
+            seconds of it (0 <= duration <= dt; a float, or an (N,) array with ``xp=numpy``),
+            with the period's nodes scaled to that interval: where the robot is between two
+            samples (``gym_cnc.contact``).
 
     Returns:
-        The state at t0 + dt (theta is not wrapped).
+        The state at t0 + dt, or at t0 + duration (theta is not wrapped).
     """
     x, y, theta, v, omega = state
     a_v, a_w = accelerations(torque[0], torque[1], params)
-    dt = quadrature.dt
+    dt: Any = quadrature.dt
+    offsets: Any = quadrature.offsets
+    weights: Any = quadrature.weights
+    if duration is not None:
+        # Scaled, not rebuilt: a per-row duration makes every node an (N,) array.
+        scale = duration / dt
+        offsets = [s * scale for s in offsets]
+        weights = [w * scale for w in weights]
+        dt = duration
     cos, sin = xp.cos, xp.sin
 
     # Disturbance terms, integrated in closed form: ∫ sin(f u + phi) du from t0.
@@ -380,7 +393,7 @@ def step(
 
     sum_x: Any = 0.0
     sum_y: Any = 0.0
-    for s, w in zip(quadrature.offsets, quadrature.weights, strict=True):
+    for s, w in zip(offsets, weights, strict=True):
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
         if mode == "velocity":

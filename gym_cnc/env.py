@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from gym_cnc import dynamics, observation
+from gym_cnc import contact, dynamics, observation
 from gym_cnc.actions import ActionMode, parse_action_mode
 from gym_cnc.geometry import FloatArray, wrap_angle
 from gym_cnc.randomization import EpisodeRandomization, parse_randomization
@@ -183,7 +183,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     | time             | t                                                     | s          |
     | torque           | applied (tau_L, tau_R), before any disturbance        | N·m        |
     | velocity         | (v, omega)                                            | m/s, rad/s |
-    | collided         | the footprint touches an obstacle                     | bool       |
+    | collided         | the footprint touched an obstacle during the period   | bool       |
+    |                  | that ended here, not only at the sample (contact.py)  |            |
     | clearance        | footprint-to-nearest-obstacle gap, inf without any    | m          |
     | tracking_error   | distance to the reference point                       | m          |
     | reward_<term>    | each reward term (on steps)                           | -          |
@@ -477,8 +478,9 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             self.scenario.control_dt,
         )
         t0 = self._k * self.scenario.control_dt
+        start = self._state
         self._state = dynamics.step(
-            self._state,
+            start,
             self._torque,
             t0,
             self._robot,
@@ -490,7 +492,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.path.append((x, y))
 
         clearance = self._clearance()
-        collided = clearance <= 0.0
+        collided = self._touched(start, t0, clearance)
         xr, yr, thr = self._ref_rows[self._k][:3]
         distance = math.hypot(xr - x, yr - y)
         terms = reward_terms(
@@ -549,6 +551,36 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         if not (math.isfinite(a_left) and math.isfinite(a_right)):
             raise ValueError(f"action must be finite, got {action!r}")
         return min(max(a_left, -1.0), 1.0), min(max(a_right, -1.0), 1.0)
+
+    def _touched(
+        self, start: tuple[float, float, float, float, float], t0: float, clearance: float
+    ) -> bool:
+        """Whether the footprint touched an obstacle during the period that just ended
+        (``gym_cnc.contact``), not only at its end sample."""
+        if clearance <= 0.0:
+            return True
+        dt = self.scenario.control_dt
+        disturbance = self.scenario.disturbance
+        if clearance > contact.reach(start[3], self._torque, self._robot, disturbance, dt):
+            return False
+        obstacles, radius = self.task.obstacles, self._robot.footprint_radius
+
+        def gap(xs: FloatArray, ys: FloatArray, rows: Any) -> FloatArray:
+            return np.array(
+                [obstacles.clearance(a, b, radius) for a, b in zip(xs, ys, strict=True)]
+            )
+
+        hit = contact.touched(
+            tuple(np.array([value]) for value in start),  # type: ignore[arg-type]
+            (np.array([self._torque[0]]), np.array([self._torque[1]])),
+            t0,
+            self._robot,
+            disturbance,
+            self._quadrature,
+            np.array([clearance]),
+            gap,
+        )
+        return bool(hit[0])
 
     def _clearance(self) -> float:
         if not len(self.task.obstacles):

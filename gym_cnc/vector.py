@@ -32,7 +32,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from gym_cnc import dynamics, observation
+from gym_cnc import contact, dynamics, observation
 from gym_cnc.dynamics import Disturbance, DisturbanceRows
 from gym_cnc.env import INFO_KEYS, TrackingEnv
 from gym_cnc.geometry import (
@@ -127,7 +127,8 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
     | time            | (N,)    | t = k Ts                                         | s          |
     | torque          | (N, 2)  | applied (tau_L, tau_R), before any disturbance   | N·m        |
     | velocity        | (N, 2)  | (v, omega)                                       | m/s, rad/s |
-    | collided        | (N,)    | the footprint touches an obstacle                | bool       |
+    | collided        | (N,)    | the footprint touched an obstacle during the     | bool       |
+    |                 |         | period that ended here (``gym_cnc.contact``)     |            |
     | clearance       | (N,)    | footprint-to-nearest-obstacle gap (inf if none)  | m          |
     | tracking_error  | (N,)    | distance to the reference point                  | m          |
     | reward_<term>   | (N,)    | each reward term; 0 and masked out in reset rows | -          |
@@ -360,12 +361,15 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         )
         self._torque = _columns(tau_l, tau_r)
         self._effort = _columns(u_l, u_r)
+        start, t0 = self._current_state(), self._k * self._control_dt
         self._state = self._integrate()
         self._k += 1
         if any_reset:
             self._start_episodes(resetting.nonzero()[0])
 
         obs, info, (e_theta, distance, collided) = self._evaluate(None)
+        collided = self._touched(start, t0, info["clearance"], resetting)
+        info["collided"] = collided
         terms = reward_terms(
             distance,
             wrap_angle(e_theta),
@@ -658,6 +662,28 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             _stack_columns,
         )
         return obs, info, (ref_now[3] - theta, distance, collided)
+
+    def _touched(self, start: State, t0: Any, clearance: Any, resetting: BoolArray) -> BoolArray:
+        """(N,) whether each row's footprint touched an obstacle during the period that just
+        ended (``gym_cnc.contact``); rows that were reset instead of stepped did not move."""
+        end_gap = np.where(resetting, np.inf, clearance)
+        if self._polys.shape[1] == 0:
+            return end_gap <= 0.0
+        radius = self._robot.footprint_radius
+
+        def gap(x: FloatArray, y: FloatArray, rows: IntArray) -> FloatArray:
+            return self._nearest(_columns(x, y), rows) - radius
+
+        return contact.touched(
+            start,
+            (self._torque[:, 0], self._torque[:, 1]),
+            t0,
+            self._robot,
+            self._disturbance,
+            self._quadrature,
+            end_gap,
+            gap,
+        )
 
     def _row_edges(self, rows: IntArray | None) -> PaddedEdges:
         """The obstacle edges of the rows (every row's when None)."""
