@@ -101,6 +101,85 @@ def period_step(
     return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)  # type: ignore[arg-type]
 
 
+def period_points(
+    state: State,
+    torque: tuple[Any, Any],
+    t0: float,
+    robot: RobotParams,
+    disturbance: Disturbance | SymbolicDisturbance,
+    quadrature: Quadrature,
+    checks: int,
+) -> list[tuple[Any, Any, Any]]:
+    """(x, y, v) at i Ts / checks, i = 1 … checks - 1, within the period from ``state``.
+
+    With the period's two samples they are where :func:`swept_clearances` holds an obstacle
+    constraint. ``checks`` = 1 gives none.
+    """
+    dt = quadrature.dt
+    points = []
+    for i in range(1, checks):
+        x, y, _, v, _ = dynamics.step(
+            state,
+            torque,
+            t0,
+            robot,
+            disturbance,  # type: ignore[arg-type]
+            quadrature,
+            xp=ca,
+            duration=dt * i / checks,
+        )
+        points.append((x, y, v))
+    return points
+
+
+def speed_slack(
+    disturbance: Disturbance | SymbolicDisturbance, robot: RobotParams, interval: float
+) -> Any:
+    """How much faster than the larger of its two end speeds the robot may move within an
+    ``interval`` [s] of a period, because of the disturbance (``gym_cnc.contact.reach``): |A_1|
+    for ``"velocity"`` (the state's v leaves it out), |A_1 + A_2| M⁻¹ r⁻¹ · interval for
+    ``"torque"`` (its deviation from the chord), 0 for none. Smooth in symbolic amplitudes."""
+    if not disturbance.active:
+        return 0.0
+    a1, a2 = disturbance.amplitude
+    if disturbance.mode == "velocity":
+        return ca.sqrt(a1**2 + 1e-12)
+    return ca.sqrt(((a1 + a2) * robot.linear_gain) ** 2 + 1e-12) * interval
+
+
+def swept_clearances(
+    points: list[tuple[Any, Any, Any]],
+    halfplanes: tuple[FloatArray, FloatArray],
+    sharpness: float,
+    radius: float,
+    margin: float,
+    interval: float,
+    slack: Any,
+) -> list[Any]:
+    """Constraints (each >= 0) that keep the footprint off one polygon over a whole period.
+
+    The environment counts a touch at any instant of the period (``gym_cnc.contact``). With
+    g_i = :func:`face_clearance` (p_i) - r at the instants t_0 < … < t_c of ``points`` (the
+    period's start, interior instants and end, ``interval`` apart): g is 1-Lipschitz in the
+    position, so a touch between t_i and t_{i+1} needs g_i + g_{i+1} <= V · interval, V the
+    largest speed in between, which is at most max(|v_i|, |v_{i+1}|) + ``slack`` (v is linear
+    in time within a period but for the disturbance, :func:`speed_slack`). The constraints are
+
+        g_i - margin >= 0                                             i = 1 … c
+        g_i + g_{i+1} - interval · (sqrt(v_i² + v_{i+1}²) + slack) - margin >= 0   i = 0 … c-1
+
+    (sqrt(a² + b²) >= max(|a|, |b|), smooth). Checking the samples alone, a plan can pass
+    through an obstacle between two of them; with these it cannot, on the model it plans with.
+    """
+    gaps = [face_clearance(x, y, halfplanes, sharpness) - radius for x, y, _ in points]
+    out = [g - margin for g in gaps[1:]]
+    for i in range(len(points) - 1):
+        v0, v1 = points[i][2], points[i + 1][2]
+        speed = ca.sqrt(v0**2 + v1**2 + 1e-12) + slack
+        out.append(gaps[i] + gaps[i + 1] - interval * speed - margin)
+    return out
+
+
 def option_number(owner: str, name: str, value: Any, *, strict: bool = False) -> float:
     """``value`` as a float if it is a finite number >= 0 (> 0 with ``strict``), else an error
     naming ``owner.name`` (bools and strings are not numbers)."""

@@ -10,7 +10,8 @@ solves, with IPOPT through CasADi,
                  + w_v |(v_j, ω_j) - (v_r, ω_r)(k+j)|²
       + Σ_{j=0..N-1} w_u |u_j|² + w_Δ |u_j - u_{j-1}|²
     subject to  s_{j+1} = step(s_j, τ_limit · u_j)          (eqs. 2–3, nominal robot)
-                face_clearance(p_j, obstacle) >= r + inflation   for j = 1 … N, every obstacle
+                the footprint + inflation off every obstacle over each period j = 1 … N
+                    (``baselines.mpc.model.swept_clearances``, c instants per period)
 
 where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x,
 y) and u_{-1} the action applied at the previous step. ``step`` is the environment's own
@@ -90,6 +91,9 @@ class NMPCOptions:
         effort_weight: w_u on the normalised torques.
         smoothness_weight: w_Δ on the change of the normalised torques per step.
         inflation: margin kept between the footprint disc and every obstacle [m], >= 0.
+        contact_checks: c, the instants per period the obstacle constraints hold at: Ts / c,
+            2 Ts / c, …, Ts, >= 1 (1: the samples only, which lets a plan pass through an
+            obstacle between two samples; ``gym_cnc.contact``).
         sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
         max_iter: IPOPT's iteration limit per solve, >= 1.
         detour_range: within this clearance of an obstacle [m], each step also solves from two
@@ -122,6 +126,7 @@ class NMPCOptions:
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
     inflation: float = 0.01
+    contact_checks: int = 4
     sharpness: float = 60.0
     max_iter: int = 100
     detour_range: float = 0.3
@@ -135,7 +140,7 @@ class NMPCOptions:
     disturbance_forgetting: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "max_iter"):
+        for name in ("horizon", "contact_checks", "max_iter"):
             object.__setattr__(
                 self, name, model.option_count("NMPCOptions", name, getattr(self, name))
             )
@@ -414,7 +419,8 @@ class NMPCPolicy(_TaskPolicy):
         state: model.State = (p[0], p[1], p[2], p[3], p[4])
         previous = p[5 + 5 * n : 7 + 5 * n]
         halfplanes = [model.edge_halfplanes(poly) for poly in task.obstacles.polygons]
-        keep_out = robot.footprint_radius + opt.inflation
+        h = task.control_dt / opt.contact_checks
+        slack = model.speed_slack(disturbance, robot, h)
         cost: Any = 0.0
         clearances = []
         for j in range(n):
@@ -424,7 +430,12 @@ class NMPCPolicy(_TaskPolicy):
                 torque = scaled_torques(torque, (p[ratios[0]], p[ratios[1]]))
             # The disturbance's phase parameter is its phase at t_k: period j starts at j Ts.
             t0 = j * task.control_dt if opt.disturbance_estimate else 0.0
+            points = [(state[0], state[1], state[3])]
+            points += model.period_points(
+                state, torque, t0, robot, disturbance, quadrature, opt.contact_checks
+            )
             state = model.period_step(state, torque, t0, robot, disturbance, quadrature)
+            points.append((state[0], state[1], state[3]))
             xr, yr, thr, vr, wr = (p[5 + 5 * j + i] for i in range(5))
             cost += opt.position_weight * ((state[0] - xr) ** 2 + (state[1] - yr) ** 2)
             cost += opt.heading_weight * 2.0 * (1.0 - ca.cos(state[2] - thr))
@@ -434,8 +445,8 @@ class NMPCPolicy(_TaskPolicy):
                 uj - before
             )
             for planes in halfplanes:
-                clearances.append(
-                    model.face_clearance(state[0], state[1], planes, opt.sharpness) - keep_out
+                clearances += model.swept_clearances(
+                    points, planes, opt.sharpness, robot.footprint_radius, opt.inflation, h, slack
                 )
         nlp = {"x": u, "p": p, "f": cost, "g": ca.vertcat(*clearances)}
         return ca.nlpsol("nmpc", "ipopt", nlp, ipopt_options(opt.max_iter))
@@ -485,7 +496,12 @@ class NMPCPolicy(_TaskPolicy):
         self, params: np.ndarray, guess: np.ndarray, multipliers: dict[str, Any]
     ) -> tuple[Any, str]:
         assert self.task is not None
-        n_g = len(self.task.obstacles.polygons) * self.options.horizon
+        n_g = (
+            len(self.task.obstacles.polygons)
+            * self.options.horizon
+            * 2
+            * self.options.contact_checks
+        )
         solution = self._solver(
             x0=guess,
             p=params,

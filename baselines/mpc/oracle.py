@@ -8,7 +8,8 @@ well as the task, and solves for the whole episode at once, with IPOPT through C
         (1/(K+1)) Σ_{k=0..K} (x_k - x_r(k))² + (y_k - y_r(k))² + wrap(θ_r(k) - θ_k)²
       + ε Σ_k |u_k|²
     subject to  s_{k+1} = step(s_k, τ_limit · u_k, t_k)     (eqs. 2–3, true robot and w(t))
-                face_clearance(p_k, obstacle) >= r + margin   for k = 1 … K, every obstacle
+                the footprint + margin off every obstacle over each period k = 1 … K
+                    (``baselines.mpc.model.swept_clearances``, c instants per period)
                 p_k inside the arena                          for k = 1 … K
 
 with K the episode's steps and s_0 the true initial state: the sum of eq. 41's three MSE
@@ -62,12 +63,15 @@ class OracleOptions:
 
     Attributes:
         margin: gap kept between the footprint disc and every obstacle [m], >= 0.
+        contact_checks: c, the instants per period the obstacle constraints hold at (Ts / c,
+            …, Ts), >= 1; the environment counts a touch at any instant (``gym_cnc.contact``).
         sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
         regularisation: ε on the squared normalised torques, >= 0.
         max_iter: IPOPT's iteration limit, >= 1.
     """
 
     margin: float = 0.005
+    contact_checks: int = 4
     sharpness: float = 200.0
     regularisation: float = 1e-6
     max_iter: int = 1000
@@ -76,8 +80,9 @@ class OracleOptions:
         for name, strict in (("margin", False), ("sharpness", True), ("regularisation", False)):
             value = model.option_number("OracleOptions", name, getattr(self, name), strict=strict)
             object.__setattr__(self, name, value)
-        max_iter = model.option_count("OracleOptions", "max_iter", self.max_iter)
-        object.__setattr__(self, "max_iter", max_iter)
+        for name in ("contact_checks", "max_iter"):
+            value = model.option_count("OracleOptions", name, getattr(self, name))
+            object.__setattr__(self, name, value)
 
 
 def _initial_guess(scenario: Scenario, steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -167,20 +172,26 @@ class OraclePolicy(_TaskPolicy):
         )
         state: model.State = (p[0], p[1], p[2], 0.0, 0.0)
         halfplanes = [model.edge_halfplanes(poly) for poly in scenario.obstacles.polygons]
-        keep_out = robot.footprint_radius + opt.margin
+        h = dt / opt.contact_checks
+        slack = model.speed_slack(disturbance, robot, h)
         cost: Any = p[6 + 3 * steps]
         defects, clearances = [], []
         for k in range(steps):
             torque = (limit * u[k, 0], limit * u[k, 1])
+            points = [(state[0], state[1], state[3])]
+            points += model.period_points(
+                state, torque, k * dt, robot, disturbance, quadrature, opt.contact_checks
+            )
             nxt = model.period_step(state, torque, k * dt, robot, disturbance, quadrature)
             defects.append(ca.vertcat(*nxt) - s[k, :].T)
             state = (s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4])
+            points.append((state[0], state[1], state[3]))
             xr, yr, thr = p[3 + 3 * k], p[4 + 3 * k], p[5 + 3 * k]
             cost += (state[0] - xr) ** 2 + (state[1] - yr) ** 2
             cost += model.heading_error(state[2], thr) ** 2
             for planes in halfplanes:
-                clearances.append(
-                    model.face_clearance(state[0], state[1], planes, opt.sharpness) - keep_out
+                clearances += model.swept_clearances(
+                    points, planes, opt.sharpness, robot.footprint_radius, opt.margin, h, slack
                 )
         cost = cost / (steps + 1) + opt.regularisation * ca.sumsqr(u)
         nlp = {
@@ -219,7 +230,7 @@ class OraclePolicy(_TaskPolicy):
         # Bounds: actions in [-1, 1]; positions in the arena; heading and velocities free.
         ax0, ax1, ay0, ay1 = self.task.arena
         inf = np.inf
-        n_clear = steps * len(scenario.obstacles.polygons)
+        n_clear = steps * len(scenario.obstacles.polygons) * 2 * self.options.contact_checks
         states, actions = _initial_guess(scenario, steps)
         solution = solver(
             x0=np.concatenate([actions.ravel(order="F"), states.ravel(order="F")]),

@@ -86,11 +86,11 @@ ESTIMATES_BLOCK = "nmpc-tune-estimates"
 class Args:
     """Command-line arguments (see ``--help``)."""
 
-    horizon: tuple[int, ...] = (6, 10)
+    horizon: tuple[int, ...] = (6,)
     """horizons N to try [control periods]"""
     heading_weight: tuple[float, ...] = (0.03, 0.1)
     """heading weights w_θ to try"""
-    velocity_weight: tuple[float, ...] = (0.03, 0.1)
+    velocity_weight: tuple[float, ...] = (0.03, 0.1, 0.3)
     """velocity weights w_v to try"""
     inflation: tuple[float, ...] = (0.01, 0.02)
     """obstacle inflations to try [m]"""
