@@ -69,7 +69,8 @@ def reach(
     a_v, _ = dynamics.accelerations(torque[0], torque[1], params)
     bound = _larger(abs(velocity), abs(velocity + a_v * dt))
     if disturbance.active:
-        a1, a2 = (np.asarray(a, dtype=np.float64) for a in disturbance.amplitude)
+        amplitude: Any = disturbance.amplitude  # floats, or (N,) arrays of rows
+        a1, a2 = amplitude
         if disturbance.mode == "velocity":
             bound = bound + abs(a1)
         else:  # "torque": |∫ sin| <= s <= Ts

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from baselines.mpc import model
-from gym_cnc import dynamics
+from gym_cnc import contact, dynamics
 from gym_cnc.dynamics import Disturbance, Quadrature, RobotParams
 from gym_cnc.obstacles import ObstacleMap
 
@@ -76,3 +76,69 @@ def test_heading_error_wraps() -> None:
     f = ca.Function("f", [a, b], [model.heading_error(a, b)])
     assert float(f(0.1, 2 * math.pi + 0.3)) == pytest.approx(0.2)
     assert float(f(3.0, -3.0)) == pytest.approx(2 * math.pi - 6.0)
+
+
+def _swept(disturbance: Disturbance, checks: int) -> ca.Function:
+    """(start state, torques) -> swept_clearances of one period against WALL."""
+    robot = RobotParams()
+    quadrature = Quadrature.make(0.5)
+    s = ca.SX.sym("s", 5)
+    u = ca.SX.sym("u", 2)
+    state = (s[0], s[1], s[2], s[3], s[4])
+    torque = (u[0], u[1])
+    points = [(s[0], s[1], s[3])]
+    points += model.period_points(state, torque, 0.3, robot, disturbance, quadrature, checks)
+    end = model.period_step(state, torque, 0.3, robot, disturbance, quadrature)
+    points.append((end[0], end[1], end[3]))
+    h = 0.5 / checks
+    g = model.swept_clearances(
+        points,
+        model.edge_halfplanes(WALL),
+        60.0,
+        robot.footprint_radius,
+        0.0,
+        h,
+        model.speed_slack(disturbance, robot, h),
+    )
+    return ca.Function("g", [s, u], [ca.vertcat(*g)])
+
+
+WALL = np.array([[0.25, -0.5], [0.27, -0.5], [0.27, 0.5], [0.25, 0.5]])
+
+
+@pytest.mark.parametrize("disturbance", DISTURBANCES, ids=lambda d: d.mode)
+def test_a_period_meeting_the_swept_constraints_touches_nothing(disturbance: Disturbance) -> None:
+    """Random periods near a 2 cm wall: wherever every constraint holds, a dense check finds no
+    contact; and the constraints rule out crossing the wall between samples, which the samples'
+    own gaps alone do not."""
+    robot = RobotParams()
+    walls = ObstacleMap([WALL])
+    f = _swept(disturbance, 4)
+    rng = np.random.default_rng(5)
+    met = crossed = 0
+    for _ in range(300):
+        state = (
+            rng.uniform(-0.3, 0.0),
+            rng.uniform(-0.6, 0.6),
+            rng.uniform(-0.8, 0.8),
+            rng.uniform(-0.2, 1.2),
+            rng.uniform(-2.0, 2.0),
+        )
+        torque = tuple(float(v) for v in rng.uniform(-0.05, 0.05, 2))
+        times = np.linspace(0.0, 0.5, 400)
+        rows = tuple(np.full(len(times), v) for v in state)
+        tau = (np.full(len(times), torque[0]), np.full(len(times), torque[1]))
+        x, y, *_ = dynamics.step(
+            rows, tau, 0.3, robot, disturbance, Quadrature.make(0.5), xp=np, duration=times
+        )
+        gaps = np.array(
+            [walls.clearance(a, b, robot.footprint_radius) for a, b in zip(x, y, strict=True)]
+        )
+        constraints = np.asarray(f(state, torque)).ravel()
+        if constraints.min() >= 0.0:
+            met += 1
+            assert gaps.min() > 0.0
+        if gaps[0] > 0 and gaps[-1] > 0 and gaps.min() <= -contact.CONTACT_TOLERANCE:
+            crossed += 1
+            assert constraints.min() < 0.0
+    assert met >= 30 and crossed >= 10  # both cases were exercised

@@ -47,6 +47,8 @@ def _completed(m: dict[str, float]) -> bool:
         ("horizon", 0),
         ("horizon", 2.5),
         ("horizon", True),
+        ("contact_checks", 0),
+        ("contact_checks", 1.5),
         ("position_weight", -1.0),
         ("heading_weight", float("nan")),
         ("inflation", float("inf")),
@@ -69,7 +71,8 @@ def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
 
 
 @pytest.mark.parametrize(
-    "field, value", [("margin", -0.1), ("sharpness", 0.0), ("max_iter", 0), ("margin", "x")]
+    "field, value",
+    [("margin", -0.1), ("sharpness", 0.0), ("max_iter", 0), ("margin", "x"), ("contact_checks", 0)],
 )
 def test_oracle_options_name_the_bad_field(field: str, value: Any) -> None:
     with pytest.raises((ValueError, TypeError), match=f"OracleOptions.{field}"):
