@@ -249,14 +249,18 @@ def main(args: Args) -> dict[str, Any]:
     return record
 
 
-def command_line(args: Args) -> str:
+def command_line(args: Args, every_grid_flag: bool = False) -> str:
     """The command that reproduces ``args``' files (``--out`` and ``--block`` where not the
-    defaults; ``--doc``, ``--workers`` and ``--progress`` change no file's content)."""
+    defaults; ``--doc``, ``--workers`` and ``--progress`` change no file's content).
+
+    With ``every_grid_flag`` every grid dimension is spelt out, so that the command stays the
+    same when the default grid changes (an earlier grid's record keeps its command)."""
     default = Args()
     parts = [PROG]
     for name in (*TUNED, "scenarios"):
         value: Sequence[Any] = getattr(args, name)
-        if tuple(value) != tuple(getattr(default, name)):
+        spell = every_grid_flag and name in TUNED
+        if spell or tuple(value) != tuple(getattr(default, name)):
             shown = " ".join(_shown(v) for v in value)
             parts.append(f"--{name.replace('_', '-')} {shown}")
     for name in ("episodes", "out", "block"):
@@ -266,7 +270,8 @@ def command_line(args: Args) -> str:
 
 
 ESTIMATES_COMMAND = command_line(
-    Args(**ESTIMATES_GRID, out=ESTIMATES_OUT, block=ESTIMATES_BLOCK)  # type: ignore[arg-type]
+    Args(**ESTIMATES_GRID, out=ESTIMATES_OUT, block=ESTIMATES_BLOCK),  # type: ignore[arg-type]
+    every_grid_flag=True,
 )
 
 
