@@ -19,9 +19,12 @@ error, and ``predict`` returns them one step at a time, open loop. ε (1e-6) onl
 optimum unique where the cost is flat.
 
 Multiple shooting: the states s_1 … s_K are unknowns too, tied by the dynamics as equality
-constraints, which keeps a 100-step horizon well conditioned. The initial guess is the reference
-itself (pose, v_r, omega_r, and the nominal inverse-dynamics torques of its accelerations,
-clipped), pushed out of any obstacle it crosses by IPOPT.
+constraints, which keeps a 100-step horizon well conditioned. The problem is not convex (each
+obstacle can be passed on either side), so IPOPT solves from up to three initial guesses
+(``OracleOptions.starts``) and the best solve is kept: the reference itself (pose, v_r,
+omega_r, and the nominal inverse-dynamics torques of its accelerations, clipped), and where the
+reference comes near an obstacle also that guess with the near samples moved beside the
+obstacle, on the left and on the right of the direction of travel.
 
 One solver serves every episode of a scenario: the initial pose, the reference and the
 disturbance's amplitude and phase (what an episode seed draws) are its parameters, and solvers
@@ -30,14 +33,15 @@ before it (tested).
 
 It is not a controller: it needs the disturbance's future and the true robot. It is the floor
 a tracking MSE table is read against (a controller's MSE minus the oracle's is what feedback and
-estimation cost). If IPOPT fails, ``OraclePolicy.status`` says so, a ``RuntimeWarning`` is
-raised (the comparison prints every distinct one) and the policy still replays IPOPT's last
-iterate.
+estimation cost). If IPOPT fails from every start, ``OraclePolicy.status`` says so, a
+``RuntimeWarning`` is raised (the comparison prints every distinct one) and the policy still
+replays the best last iterate.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 from typing import Any
@@ -57,6 +61,11 @@ from gym_cnc.scenario import Scenario
 _SOLVERS = model.SolverCache()
 
 
+DETOUR_GAP = 0.05  # [m] the side starts' gap to an obstacle beyond the footprint and margin
+DETOUR_STEP = 0.005  # [m] how finely a side start searches for that gap
+SIDES = ("reference", "left", "right")
+
+
 @dataclasses.dataclass(frozen=True)
 class OracleOptions:
     """Settings of :class:`OraclePolicy`.
@@ -68,10 +77,16 @@ class OracleOptions:
         sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
         regularisation: ε on the squared normalised torques, >= 0.
         max_iter: IPOPT's iteration limit, >= 1.
+        starts: the initial guesses IPOPT solves from, a non-empty subset of :data:`SIDES`:
+            ``"reference"`` (the reference itself), ``"left"`` and ``"right"`` (the reference
+            with the samples near an obstacle moved beside it, on that side of its direction
+            of travel; only on a scenario whose reference comes near one). The best solve is
+            kept: one start stops in the local optimum of its side of each obstacle.
     """
 
     margin: float = 0.005
     contact_checks: int = 4
+    starts: tuple[str, ...] = SIDES
     sharpness: float = 200.0
     regularisation: float = 1e-6
     max_iter: int = 1000
@@ -80,9 +95,38 @@ class OracleOptions:
         for name, strict in (("margin", False), ("sharpness", True), ("regularisation", False)):
             value = model.option_number("OracleOptions", name, getattr(self, name), strict=strict)
             object.__setattr__(self, name, value)
+        starts = self.starts
+        if (
+            not isinstance(starts, (tuple, list))
+            or not starts
+            or any(start not in SIDES for start in starts)
+            or len(set(starts)) != len(starts)
+        ):
+            raise ValueError(
+                f"OracleOptions.starts must be distinct names out of {SIDES}, got {starts!r}"
+            )
+        object.__setattr__(self, "starts", tuple(starts))
         for name in ("contact_checks", "max_iter"):
             value = model.option_count("OracleOptions", name, getattr(self, name))
             object.__setattr__(self, name, value)
+
+
+def _side_guess(states: np.ndarray, scenario: Scenario, keep_out: float, side: float) -> np.ndarray:
+    """``states`` with every sample that comes within ``keep_out`` + :data:`DETOUR_GAP` of an
+    obstacle moved along the reference's normal to that gap, to the left (``side`` = 1) or
+    the right (-1) of its direction of travel."""
+    obstacles = scenario.obstacles
+    out = states.copy()
+    wanted = keep_out + DETOUR_GAP
+    for k, (x, y, theta) in enumerate(states[:, :3]):
+        if obstacles.signed_distance(x, y) >= wanted:
+            continue
+        nx, ny = -math.sin(theta) * side, math.cos(theta) * side
+        d = DETOUR_STEP
+        while d < 2.0 and obstacles.signed_distance(x + d * nx, y + d * ny) < wanted:
+            d += DETOUR_STEP
+        out[k, 0], out[k, 1] = x + d * nx, y + d * ny
+    return out
 
 
 def _initial_guess(scenario: Scenario, steps: int) -> tuple[np.ndarray, np.ndarray]:
@@ -231,11 +275,8 @@ class OraclePolicy(_TaskPolicy):
         ax0, ax1, ay0, ay1 = self.task.arena
         inf = np.inf
         n_clear = steps * len(scenario.obstacles.polygons) * 2 * self.options.contact_checks
-        states, actions = _initial_guess(scenario, steps)
-        solution = solver(
-            x0=np.concatenate([actions.ravel(order="F"), states.ravel(order="F")]),
-            p=params,
-            lbx=np.concatenate(
+        bounds = {
+            "lbx": np.concatenate(
                 [
                     -np.ones(2 * steps),
                     np.full(steps, ax0),
@@ -243,7 +284,7 @@ class OraclePolicy(_TaskPolicy):
                     np.full(3 * steps, -inf),
                 ]
             ),
-            ubx=np.concatenate(
+            "ubx": np.concatenate(
                 [
                     np.ones(2 * steps),
                     np.full(steps, ax1),
@@ -251,13 +292,49 @@ class OraclePolicy(_TaskPolicy):
                     np.full(3 * steps, inf),
                 ]
             ),
-            lbg=np.zeros(5 * steps + n_clear),
-            ubg=np.concatenate([np.zeros(5 * steps), np.full(n_clear, inf)]),
-        )
-        self.status = str(solver.stats()["return_status"])
+            "lbg": np.zeros(5 * steps + n_clear),
+            "ubg": np.concatenate([np.zeros(5 * steps), np.full(n_clear, inf)]),
+        }
+        states, actions = _initial_guess(scenario, steps)
+        keep_out = scenario.robot.footprint_radius + self.options.margin
+        best: tuple[bool, float, Any, str] | None = None
+        for side in self._sides(scenario, states, keep_out):
+            guess = states if side == 0.0 else _side_guess(states, scenario, keep_out, side)
+            solution = self._solve_from(solver, guess, actions, params, bounds)
+            status = str(solver.stats()["return_status"])
+            # Successful solves first, then the lowest objective; ties to the earlier start.
+            rank = (status not in SUCCESS, float(solution["f"]))
+            if best is None or rank < best[:2]:
+                best = (*rank, solution, status)
+        assert best is not None
+        _, _, solution, self.status = best
         flat = np.asarray(solution["x"], dtype=np.float64).ravel()[: 2 * steps]
         self.objective = float(solution["f"]) - self.options.regularisation * float(np.sum(flat**2))
         return np.clip(flat.reshape((steps, 2), order="F"), -1.0, 1.0)
+
+    def _sides(self, scenario: Scenario, states: np.ndarray, keep_out: float) -> list[float]:
+        """The starts to solve from: the reference (0), and where it comes within reach of an
+        obstacle also the detours left (1) and right (-1) of it (``OracleOptions.starts``)."""
+        near = any(
+            scenario.obstacles.signed_distance(x, y) < keep_out + DETOUR_GAP
+            for x, y in states[:, :2]
+        )
+        signs = {"reference": 0.0, "left": 1.0, "right": -1.0}
+        return [signs[s] for s in self.options.starts if near or s == "reference"] or [0.0]
+
+    @staticmethod
+    def _solve_from(
+        solver: Any,
+        states: np.ndarray,
+        actions: np.ndarray,
+        params: np.ndarray,
+        bounds: dict[str, np.ndarray],
+    ) -> Any:
+        return solver(
+            x0=np.concatenate([actions.ravel(order="F"), states.ravel(order="F")]),
+            p=params,
+            **bounds,
+        )
 
     @property
     def solved(self) -> bool:

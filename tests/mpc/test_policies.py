@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401  (registers the ids)
+from baselines.mpc import oracle
 from baselines.mpc.nmpc import (
     DisturbanceEstimate,
     GainEstimate,
@@ -72,7 +73,17 @@ def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
 
 @pytest.mark.parametrize(
     "field, value",
-    [("margin", -0.1), ("sharpness", 0.0), ("max_iter", 0), ("margin", "x"), ("contact_checks", 0)],
+    [
+        ("margin", -0.1),
+        ("sharpness", 0.0),
+        ("max_iter", 0),
+        ("margin", "x"),
+        ("contact_checks", 0),
+        ("starts", ()),
+        ("starts", ("up",)),
+        ("starts", ("left", "left")),
+        ("starts", "left"),
+    ],
 )
 def test_oracle_options_name_the_bad_field(field: str, value: Any) -> None:
     with pytest.raises((ValueError, TypeError), match=f"OracleOptions.{field}"):
@@ -356,3 +367,40 @@ def test_oracle_warns_when_ipopt_fails() -> None:
     with pytest.warns(RuntimeWarning, match="oracle: IPOPT returned Maximum_Iterations_Exceeded"):
         policy.predict(obs, episode_start=True)
     assert not policy.solved
+
+
+def test_oracle_side_starts_move_the_near_samples_beside_the_obstacle() -> None:
+    """The left and right starts: every sample near the obstacle moved along the reference's
+    normal, on its side, clear of the obstacle by the detour gap; the others left as they are.
+    Without obstacles there is one start, the reference."""
+    env = gym.make("gym_cnc/SquareObstacle-v0")
+    env.reset(seed=0)
+    scenario = env.unwrapped.scenario  # type: ignore[attr-defined]
+    steps = scenario.reference.num_samples - 1
+    states, _ = oracle._initial_guess(scenario, steps)
+    keep_out = scenario.robot.footprint_radius + OracleOptions().margin
+    policy = OraclePolicy(env)
+    assert policy._sides(scenario, states, keep_out) == [0.0, 1.0, -1.0]
+    near = np.array(
+        [
+            scenario.obstacles.signed_distance(x, y) < keep_out + oracle.DETOUR_GAP
+            for x, y in states[:, :2]
+        ]
+    )
+    assert near.any()
+    for side in (1.0, -1.0):
+        moved = oracle._side_guess(states, scenario, keep_out, side)
+        np.testing.assert_array_equal(moved[~near], states[~near])
+        np.testing.assert_array_equal(moved[:, 2:], states[:, 2:])
+        shift = moved[near, :2] - states[near, :2]
+        normal = np.stack([-np.sin(states[near, 2]), np.cos(states[near, 2])], axis=1)
+        assert np.all(np.einsum("ij,ij->i", shift, normal) * side > 0)  # on that side
+        np.testing.assert_allclose(np.abs(np.cross(shift, normal)), 0.0, atol=1e-12)
+        for x, y in moved[near, :2]:
+            assert scenario.obstacles.signed_distance(x, y) >= keep_out + oracle.DETOUR_GAP
+    free = gym.make("gym_cnc/Square-v0")
+    free.reset(seed=0)
+    plain = free.unwrapped.scenario  # type: ignore[attr-defined]
+    assert OraclePolicy(free)._sides(plain, oracle._initial_guess(plain, steps)[0], keep_out) == [
+        0.0
+    ]
