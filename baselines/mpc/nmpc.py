@@ -47,10 +47,12 @@ in (v, omega) and is not estimated. With ``gain_adaptation`` also on, one least-
 estimates the gain ratio and the sinusoid of each axis together.
 
 **Fallback.** When IPOPT does not report success (``Solve_Succeeded`` or
-``Solved_To_Acceptable_Level``), the policy applies the next action of the last successful plan
-(shifted one period per failure) and, once that plan is used up or if there was none, brakes:
-the torques that bring (v, omega) to zero within one period on the nominal robot, clipped to the
-limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode, and the
+``Solved_To_Acceptable_Level``) from the warm start (nor from the detour starts near an
+obstacle), it solves once more from a braking start (the braking torques below for the first
+period, zero after); if that fails too, the policy applies the next action of the last
+successful plan (shifted one period per failure) and, once that plan is used up or if there was
+none, brakes: the torques that bring (v, omega) to zero within one period on the nominal robot,
+clipped to the limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode, and the
 first of an episode raises a ``RuntimeWarning`` (the comparison prints every distinct one).
 """
 
@@ -121,11 +123,11 @@ class NMPCOptions:
 
     horizon: int = 6
     position_weight: float = 1.0
-    heading_weight: float = 0.03
-    velocity_weight: float = 0.03
+    heading_weight: float = 0.1
+    velocity_weight: float = 0.1
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
-    inflation: float = 0.01
+    inflation: float = 0.02
     contact_checks: int = 4
     sharpness: float = 60.0
     max_iter: int = 100
@@ -572,6 +574,12 @@ class NMPCPolicy(_TaskPolicy):
                     status not in SUCCESS or float(other["f"]) < float(solution["f"])
                 ):
                     solution, status = other, other_status
+        if status not in SUCCESS:
+            # Rescue start: a warm start that leads into an obstacle can leave IPOPT without a
+            # feasible point (Infeasible_Problem_Detected) where braking first is feasible.
+            brake = brake_action(velocity, self.task).astype(np.float64)
+            guess = np.concatenate([brake, np.zeros(2 * n - 2)])
+            solution, status = self._solve(params, guess, {})
         self.solve_status.append(status)
         if status in SUCCESS:
             plan = np.clip(np.asarray(solution["x"], dtype=np.float64).ravel(), -1.0, 1.0)

@@ -64,6 +64,7 @@ _SOLVERS = model.SolverCache()
 DETOUR_GAP = 0.05  # [m] the side starts' gap to an obstacle beyond the footprint and margin
 DETOUR_STEP = 0.005  # [m] how finely a side start searches for that gap
 SIDES = ("reference", "left", "right")
+INTERIOR_NODES = 3  # Gauss nodes of the positions at the contact instants inside a period
 
 
 @dataclasses.dataclass(frozen=True)
@@ -205,6 +206,10 @@ class OraclePolicy(_TaskPolicy):
         limit = robot.torque_limit
         dt = scenario.control_dt
         quadrature = dynamics.Quadrature.make(dt, panels)
+        # The contact instants inside a period only need positions to well under the margin:
+        # a 3-node rule is within 2e-5 m of the 6-node one up to full torque, at a third of the
+        # cost of the largest part of the expression graph.
+        interior = dynamics.Quadrature.make(dt, 1, INTERIOR_NODES)
         u = ca.SX.sym("u", steps, 2)
         s = ca.SX.sym("s", steps, 5)
         p = ca.SX.sym("p", 3 + 3 * steps + 4)
@@ -224,7 +229,7 @@ class OraclePolicy(_TaskPolicy):
             torque = (limit * u[k, 0], limit * u[k, 1])
             points = [(state[0], state[1], state[3])]
             points += model.period_points(
-                state, torque, k * dt, robot, disturbance, quadrature, opt.contact_checks
+                state, torque, k * dt, robot, disturbance, interior, opt.contact_checks
             )
             nxt = model.period_step(state, torque, k * dt, robot, disturbance, quadrature)
             defects.append(ca.vertcat(*nxt) - s[k, :].T)

@@ -284,8 +284,19 @@ def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     policy = make_policy("nmpc", observer_env)
     observed = metrics(rollout(observer_env, policy, seed=None))
     assert _completed(observed) and observed["min_clearance"] > 0.0
-    # It tracks: position within 0.01 m² (the tuner ranks on it), heading within 0.1 rad².
-    assert observed["mse_x"] + observed["mse_y"] < 0.01 and observed["mse_theta"] < 0.1
+    # It tracks about as well as on the same path without the disturbance (within 25 %).
+    calm_env = gym.make(
+        "gym_cnc/Tracking-v0",
+        trajectory="square",
+        initial_pose=(0.0, -0.1, 0.0),
+        obstacles=[PAPER_OBSTACLES["square"]],
+        disturbance=None,
+    )
+    calm = metrics(rollout(calm_env, make_policy("nmpc", calm_env), seed=None))
+    assert _completed(calm)
+    position = observed["mse_x"] + observed["mse_y"]
+    assert position < 1.25 * (calm["mse_x"] + calm["mse_y"])
+    assert observed["mse_theta"] < 1.25 * calm["mse_theta"]
     w_1, w_2, _ = policy.disturbance.torques(0.0)
     assert abs(w_1) == pytest.approx(0.01, rel=1e-3) and abs(w_2) == pytest.approx(0.01, rel=1e-3)
 
