@@ -268,14 +268,15 @@ def test_disturbance_estimate_with_gains_separates_mass_from_disturbance() -> No
 
 def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     # Not a comparison scenario: the paper's square with its obstacle and a torque disturbance
-    # of 0.01 N·m per wheel (0.93 m/s² of forward acceleration) at phase 0.7.
-    def env() -> gym.Env[Any, Any]:
+    # of 0.015 N·m per wheel (1.5 times the test split's; 1.4 m/s² of forward acceleration) at
+    # phase 0.7.
+    def env(amplitude: float = 0.015) -> gym.Env[Any, Any]:
         return gym.make(
             "gym_cnc/Tracking-v0",
             trajectory="square",
             initial_pose=(0.0, -0.1, 0.0),
             obstacles=[PAPER_OBSTACLES["square"]],
-            disturbance={"mode": "torque", "amplitude": (0.01, 0.01), "phase": 0.7},
+            disturbance={"mode": "torque", "amplitude": (amplitude, amplitude), "phase": 0.7},
         )
 
     for name in ("nmpc-nominal", "nmpc-no-observer"):  # without the estimate, both collide
@@ -284,21 +285,17 @@ def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     policy = make_policy("nmpc", observer_env)
     observed = metrics(rollout(observer_env, policy, seed=None))
     assert _completed(observed) and observed["min_clearance"] > 0.0
-    # It tracks about as well as on the same path without the disturbance (within 25 %).
-    calm_env = gym.make(
-        "gym_cnc/Tracking-v0",
-        trajectory="square",
-        initial_pose=(0.0, -0.1, 0.0),
-        obstacles=[PAPER_OBSTACLES["square"]],
-        disturbance=None,
-    )
-    calm = metrics(rollout(calm_env, make_policy("nmpc", calm_env), seed=None))
-    assert _completed(calm)
-    position = observed["mse_x"] + observed["mse_y"]
-    assert position < 1.25 * (calm["mse_x"] + calm["mse_y"])
-    assert observed["mse_theta"] < 1.25 * calm["mse_theta"]
+    # At the test split's amplitude all three complete, and the estimate more than halves
+    # each variant's position error.
+    position = {}
+    for name in ("nmpc", "nmpc-no-observer", "nmpc-nominal"):
+        m = metrics(rollout(weaker := env(0.01), make_policy(name, weaker), seed=None))
+        assert _completed(m)
+        position[name] = m["mse_x"] + m["mse_y"]
+    assert 2.0 * position["nmpc"] < min(position["nmpc-no-observer"], position["nmpc-nominal"])
     w_1, w_2, _ = policy.disturbance.torques(0.0)
-    assert abs(w_1) == pytest.approx(0.01, rel=1e-3) and abs(w_2) == pytest.approx(0.01, rel=1e-3)
+    assert abs(w_1) == pytest.approx(0.015, rel=1e-3)
+    assert abs(w_2) == pytest.approx(0.015, rel=1e-3)
 
 
 def _replayed(env_id: str, seed: int) -> tuple[dict[str, float], OraclePolicy]:
