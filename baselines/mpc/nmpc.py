@@ -52,8 +52,9 @@ obstacle), it solves once more from a braking start (the braking torques below f
 period, zero after); if that fails too, the policy applies the next action of the last
 successful plan (shifted one period per failure) and, once that plan is used up or if there was
 none, brakes: the torques that bring (v, omega) to zero within one period on the nominal robot,
-clipped to the limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current episode, and the
-first of an episode raises a ``RuntimeWarning`` (the comparison prints every distinct one).
+clipped to the limit. ``NMPCPolicy.fallbacks`` counts the steps that used it in the current
+episode, and the first of an episode raises a ``RuntimeWarning`` (the comparison prints every
+distinct one).
 """
 
 from __future__ import annotations
