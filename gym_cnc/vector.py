@@ -361,14 +361,14 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         )
         self._torque = _columns(tau_l, tau_r)
         self._effort = _columns(u_l, u_r)
-        start, t0 = self._current_state(), self._k * self._control_dt
+        start = self._current_state()
         self._state = self._integrate()
         self._k += 1
         if any_reset:
             self._start_episodes(resetting.nonzero()[0])
 
         obs, info, (e_theta, distance, collided) = self._evaluate(None)
-        collided = self._touched(start, t0, info["clearance"], resetting)
+        collided = self._touched(start, info["clearance"], resetting)
         info["collided"] = collided
         terms = reward_terms(
             distance,
@@ -663,7 +663,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         )
         return obs, info, (ref_now[3] - theta, distance, collided)
 
-    def _touched(self, start: State, t0: Any, clearance: Any, resetting: BoolArray) -> BoolArray:
+    def _touched(self, start: State, clearance: Any, resetting: BoolArray) -> BoolArray:
         """(N,) whether each row's footprint touched an obstacle during the period that just
         ended (``gym_cnc.contact``); rows that were reset instead of stepped did not move."""
         end_gap = np.where(resetting, np.inf, clearance)
@@ -677,7 +677,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         return contact.touched(
             start,
             (self._torque[:, 0], self._torque[:, 1]),
-            t0,
+            (self._k - 1) * self._control_dt,  # the period's start, k already advanced
             self._robot,
             self._disturbance,
             self._quadrature,

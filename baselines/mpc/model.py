@@ -86,6 +86,7 @@ def period_step(
     robot: RobotParams,
     disturbance: Disturbance | SymbolicDisturbance,
     quadrature: Quadrature,
+    duration: float | None = None,
 ) -> State:
     """One control period of eqs. 2–3 on CasADi expressions (``gym_cnc.dynamics.step``).
 
@@ -97,8 +98,18 @@ def period_step(
         disturbance: ``Disturbance.off()`` for a controller; for the oracle the true one, as
             a :class:`SymbolicDisturbance`.
         quadrature: the period's nodes; its ``dt`` is the control period.
+        duration: None for the whole period, else the state after its first ``duration`` [s].
     """
-    return dynamics.step(state, torque, t0, robot, disturbance, quadrature, xp=ca)  # type: ignore[arg-type]
+    return dynamics.step(
+        state,
+        torque,
+        t0,
+        robot,
+        disturbance,  # type: ignore[arg-type]
+        quadrature,
+        xp=ca,
+        duration=duration,
+    )
 
 
 def period_points(
@@ -115,18 +126,10 @@ def period_points(
     With the period's two samples they are where :func:`swept_clearances` holds an obstacle
     constraint. ``checks`` = 1 gives none.
     """
-    dt = quadrature.dt
     points = []
     for i in range(1, checks):
-        x, y, _, v, _ = dynamics.step(
-            state,
-            torque,
-            t0,
-            robot,
-            disturbance,  # type: ignore[arg-type]
-            quadrature,
-            xp=ca,
-            duration=dt * i / checks,
+        x, y, _, v, _ = period_step(
+            state, torque, t0, robot, disturbance, quadrature, quadrature.dt * i / checks
         )
         points.append((x, y, v))
     return points

@@ -112,16 +112,22 @@ class OracleOptions:
             object.__setattr__(self, name, value)
 
 
+def _near(states: np.ndarray, scenario: Scenario, keep_out: float) -> np.ndarray:
+    """(K,) bool: the samples of ``states`` within ``keep_out`` + :data:`DETOUR_GAP` of an
+    obstacle (those the side starts move)."""
+    wanted = keep_out + DETOUR_GAP
+    return np.array([scenario.obstacles.signed_distance(x, y) < wanted for x, y in states[:, :2]])
+
+
 def _side_guess(states: np.ndarray, scenario: Scenario, keep_out: float, side: float) -> np.ndarray:
     """``states`` with every sample that comes within ``keep_out`` + :data:`DETOUR_GAP` of an
-    obstacle moved along the reference's normal to that gap, to the left (``side`` = 1) or
-    the right (-1) of its direction of travel."""
+    obstacle (:func:`_near`) moved along the reference's normal to that gap, to the left
+    (``side`` = 1) or the right (-1) of its direction of travel."""
     obstacles = scenario.obstacles
     out = states.copy()
     wanted = keep_out + DETOUR_GAP
-    for k, (x, y, theta) in enumerate(states[:, :3]):
-        if obstacles.signed_distance(x, y) >= wanted:
-            continue
+    for k in np.flatnonzero(_near(states, scenario, keep_out)):
+        x, y, theta = states[k, :3]
         nx, ny = -math.sin(theta) * side, math.cos(theta) * side
         d = DETOUR_STEP
         while d < 2.0 and obstacles.signed_distance(x + d * nx, y + d * ny) < wanted:
@@ -320,10 +326,7 @@ class OraclePolicy(_TaskPolicy):
     def _sides(self, scenario: Scenario, states: np.ndarray, keep_out: float) -> list[float]:
         """The starts to solve from: the reference (0), and where it comes within reach of an
         obstacle also the detours left (1) and right (-1) of it (``OracleOptions.starts``)."""
-        near = any(
-            scenario.obstacles.signed_distance(x, y) < keep_out + DETOUR_GAP
-            for x, y in states[:, :2]
-        )
+        near = bool(_near(states, scenario, keep_out).any())
         signs = {"reference": 0.0, "left": 1.0, "right": -1.0}
         return [signs[s] for s in self.options.starts if near or s == "reference"] or [0.0]
 
