@@ -5,13 +5,14 @@ At every control step k the policy measures the state (x, y, theta, v, omega) (t
 from the observation as for ``cognitive``, ``baselines.cognitive.policy.measured_pose``) and
 solves, with IPOPT through CasADi,
 
-    min over u_0 … u_{N-1} in [-1, 1]²
+    min over u_0 … u_{N-1} in [-1, 1]², σ_1 … σ_N >= 0
         Σ_{j=1..N} w_p |p_j - p_r(k+j)|² + w_θ · 2 (1 - cos(θ_j - θ_r(k+j)))
-                 + w_v |(v_j, ω_j) - (v_r, ω_r)(k+j)|²
+                 + w_v |(v_j, ω_j) - (v_r, ω_r)(k+j)|² + ρ σ_j
       + Σ_{j=0..N-1} w_u |u_j|² + w_Δ |u_j - u_{j-1}|²
     subject to  s_{j+1} = step(s_j, τ_limit · u_j)          (eqs. 2–3, nominal robot)
-                the footprint + inflation off every obstacle over each period j = 1 … N
-                    (``baselines.mpc.model.swept_clearances``, c instants per period)
+                the footprint + inflation off every obstacle over each period j = 1 … N,
+                    short by at most σ_j [m] (``baselines.mpc.model.swept_clearances``, c
+                    instants per period)
 
 where u are the normalised wheel torques (the torque action), s_0 the measured state, p = (x,
 y) and u_{-1} the action applied at the previous step. ``step`` is the environment's own
@@ -22,6 +23,16 @@ task: reference, obstacle polygons, nominal robot) and nothing more, and assumes
 disturbance frequency. The reference is the environment's, not a re-planned one: the obstacle
 constraints make the detour. Samples past the end of the reference repeat its last. The heading
 cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
+
+**Soft obstacle constraints** (``NMPCOptions.violation_weight`` ρ; None makes them hard, σ =
+0). The slack σ_j is the largest shortfall of any obstacle constraint of period j and costs ρ
+per metre: an exact penalty, so that with ρ above the sum of those constraints' multipliers
+the solution is the hard problem's wherever that one is feasible (the default 10³ is 40 times
+the largest sum measured on the dev split, docs/references.md). Where it is not, the robot is
+already inside the inflation margin (a model error, the disturbance, the smooth distance's
+slack), and the plan minimises how far into the margin it goes, which backs the robot out;
+with hard constraints IPOPT reports ``Infeasible_Problem_Detected`` there and the fallback
+below drives on. ``NMPCPolicy.softened`` counts the steps whose plan used a slack over 0.1 mm.
 
 Single shooting (the torques are the only unknowns) with exact Hessians; each solve starts from
 the previous solution shifted by one period (and its multipliers). The first action of the
@@ -75,6 +86,12 @@ from gym_cnc.actions import ActionMode
 from gym_cnc.scenario import Task
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+# A plan whose slack exceeds this [m] somewhere counts in NMPCPolicy.softened.
+SOFTENED = 1e-4
+# The slacks' unit [m]: IPOPT starts every variable at least 0.01 inside its bounds, which in
+# metres would relax every obstacle constraint by 1 cm at the first iterate and lead IPOPT to
+# other local minima than the hard problem's; in millimetres the start relaxes them by 10 µm.
+SLACK_UNIT = 1e-3
 # Solvers by (options, nominal robot, Ts, obstacles): the same for every episode of a scenario.
 _SOLVERS = model.SolverCache()
 
@@ -120,6 +137,13 @@ class NMPCOptions:
         disturbance_prior: weight of the prior "no disturbance" in that estimate, in periods
             of full torque on the axis (as ``adaptation_prior``), > 0.
         disturbance_forgetting: its forgetting factor per period, in (0, 1].
+        violation_weight: ρ, the exact (L1) penalty per metre on how far the plan's worst
+            obstacle constraint of each period falls short [1/m], > 0; None keeps the obstacle
+            constraints hard. Soft constraints keep the problem feasible once the robot is
+            inside the inflation margin (by a model error or the disturbance), so that the plan
+            backs out instead of IPOPT reporting an infeasible problem and the fallback
+            creeping on; with ρ above the constraints' multipliers the solution is the hard
+            one wherever that is feasible (docs/references.md).
     """
 
     horizon: int = 6
@@ -141,6 +165,7 @@ class NMPCOptions:
     disturbance_frequency: float = 2.0
     disturbance_prior: float = 1e-3
     disturbance_forgetting: float = 1.0
+    violation_weight: float | None = 1e3
 
     def __post_init__(self) -> None:
         for name in ("horizon", "contact_checks", "max_iter"):
@@ -169,6 +194,11 @@ class NMPCOptions:
         ):
             value = model.option_number("NMPCOptions", name, getattr(self, name), strict=True)
             object.__setattr__(self, name, value)
+        if self.violation_weight is not None:
+            value = model.option_number(
+                "NMPCOptions", "violation_weight", self.violation_weight, strict=True
+            )
+            object.__setattr__(self, "violation_weight", value)
         for name in ("adaptation_forgetting", "disturbance_forgetting"):
             if getattr(self, name) > 1.0:
                 raise ValueError(
@@ -392,6 +422,7 @@ class NMPCPolicy(_TaskPolicy):
             raise TypeError(f"options must be NMPCOptions or a dict, got {type(options)!r}")
         self.options = options
         self.fallbacks = 0
+        self.softened = 0
         self.solve_status: list[str] = []
         self._solver: Any = None
 
@@ -426,6 +457,12 @@ class NMPCPolicy(_TaskPolicy):
         slack = model.speed_slack(disturbance, robot, h)
         cost: Any = 0.0
         clearances = []
+        # With soft constraints, one slack per period: every obstacle constraint of period j
+        # holds with sigma_j added, and the cost pays rho sigma_j (an exact penalty on the
+        # period's worst shortfall).
+        rho = opt.violation_weight
+        soft = rho is not None and bool(halfplanes)
+        sigma = ca.SX.sym("sigma", n if soft else 0)
         for j in range(n):
             uj = u[2 * j : 2 * j + 2]
             torque = (limit * uj[0], limit * uj[1])
@@ -448,10 +485,13 @@ class NMPCPolicy(_TaskPolicy):
                 uj - before
             )
             for planes in halfplanes:
-                clearances += model.swept_clearances(
+                period = model.swept_clearances(
                     points, planes, opt.sharpness, robot.footprint_radius, opt.inflation, h, slack
                 )
-        nlp = {"x": u, "p": p, "f": cost, "g": ca.vertcat(*clearances)}
+                clearances += [g + SLACK_UNIT * sigma[j] for g in period] if soft else period
+            if rho is not None and soft:
+                cost += rho * SLACK_UNIT * sigma[j]
+        nlp = {"x": ca.vertcat(u, sigma), "p": p, "f": cost, "g": ca.vertcat(*clearances)}
         return ca.nlpsol("nmpc", "ipopt", nlp, ipopt_options(opt.max_iter))
 
     def reset(self) -> None:
@@ -482,6 +522,7 @@ class NMPCPolicy(_TaskPolicy):
             gains=opt.gain_adaptation,
         )
         self.fallbacks = 0
+        self.softened = 0
         self.solve_status = []
 
     @property
@@ -499,17 +540,15 @@ class NMPCPolicy(_TaskPolicy):
         self, params: np.ndarray, guess: np.ndarray, multipliers: dict[str, Any]
     ) -> tuple[Any, str]:
         assert self.task is not None
-        n_g = (
-            len(self.task.obstacles.polygons)
-            * self.options.horizon
-            * 2
-            * self.options.contact_checks
-        )
+        n = self.options.horizon
+        polygons = len(self.task.obstacles.polygons)
+        n_g = polygons * n * 2 * self.options.contact_checks
+        n_sigma = n if self.options.violation_weight is not None and polygons else 0
         solution = self._solver(
-            x0=guess,
+            x0=np.concatenate([guess, np.zeros(n_sigma)]),
             p=params,
-            lbx=-1.0,
-            ubx=1.0,
+            lbx=np.concatenate([np.full(2 * n, -1.0), np.zeros(n_sigma)]),
+            ubx=np.concatenate([np.full(2 * n, 1.0), np.full(n_sigma, np.inf)]),
             lbg=np.zeros(n_g),
             ubg=np.full(n_g, np.inf),
             **multipliers,
@@ -583,7 +622,10 @@ class NMPCPolicy(_TaskPolicy):
             solution, status = self._solve(params, guess, {})
         self.solve_status.append(status)
         if status in SUCCESS:
-            plan = np.clip(np.asarray(solution["x"], dtype=np.float64).ravel(), -1.0, 1.0)
+            decision = np.asarray(solution["x"], dtype=np.float64).ravel()
+            plan = np.clip(decision[: 2 * n], -1.0, 1.0)
+            if decision.size > 2 * n and SLACK_UNIT * float(decision[2 * n :].max()) > SOFTENED:
+                self.softened += 1
             self._plan = plan
             self._multipliers = {"lam_x0": solution["lam_x"], "lam_g0": solution["lam_g"]}
             action = plan[:2]

@@ -64,6 +64,9 @@ def _completed(m: dict[str, float]) -> bool:
         ("disturbance_frequency", 0.0),
         ("disturbance_prior", -1.0),
         ("disturbance_forgetting", 1.01),
+        ("violation_weight", 0.0),
+        ("violation_weight", -1e3),
+        ("violation_weight", "hard"),
     ],
 )
 def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
@@ -108,6 +111,36 @@ def test_nmpc_goes_round_the_obstacle_and_is_deterministic() -> None:
     assert first["min_clearance"] > 0.5 * policy.options.inflation
     for key in ("mse_x", "mse_y", "mse_theta", "min_clearance", "rms_torque"):
         assert first[key] == second[key]
+
+
+def test_soft_obstacle_constraints_back_out_where_the_hard_ones_have_no_solution() -> None:
+    # A margin wider than the start's clearance: no plan keeps it from the first instant on.
+    env = gym.make("gym_cnc/SquareObstacle-v0")
+    obs, info = env.reset(seed=0)
+    inflation = info["clearance"] + 0.2
+    hard = NMPCPolicy(env, NMPCOptions(inflation=inflation, violation_weight=None))
+    with pytest.warns(RuntimeWarning, match="Infeasible_Problem_Detected"):
+        braking, _ = hard.predict(obs, episode_start=True)
+    assert hard.fallbacks == 1 and hard.softened == 0
+    np.testing.assert_allclose(braking, 0.0, atol=1e-12)  # at rest: no torque
+    soft = NMPCPolicy(env, NMPCOptions(inflation=inflation))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        action, _ = soft.predict(obs, episode_start=True)
+    assert soft.solve_status == ["Solve_Succeeded"]
+    assert soft.fallbacks == 0 and soft.softened == 1
+    # The obstacle is ahead (+x): the plan backs away from it on both wheels.
+    assert np.all(action < -0.5)
+
+
+def test_soft_obstacle_constraints_solve_the_hard_problem_where_it_has_a_solution() -> None:
+    # An exact penalty above the constraints' multipliers changes nothing while the hard
+    # problem is feasible, up to IPOPT's tolerance.
+    soft, policy = _run("nmpc", "gym_cnc/SquareObstacle-v0")
+    hard, _ = _run("nmpc", "gym_cnc/SquareObstacle-v0", violation_weight=None)
+    assert policy.softened == 0 and _completed(soft) and _completed(hard)
+    for key in ("mse_x", "mse_y", "mse_theta", "min_clearance"):
+        assert soft[key] == pytest.approx(hard[key], rel=1e-4)
 
 
 def test_nmpc_tracks_better_than_fixed_gain_backstepping() -> None:
