@@ -5,7 +5,7 @@ At every control step k the policy measures the state (x, y, theta, v, omega) (t
 from the observation as for ``cognitive``, ``baselines.cognitive.policy.measured_pose``) and
 solves, with IPOPT through CasADi,
 
-    min over u_0 … u_{N-1} in [-1, 1]², σ_1 … σ_N >= 0
+    min over u_0 … u_{N-1} in [-1, 1]², σ_1 … σ_N in [0, inflation]
         Σ_{j=1..N} w_p |p_j - p_r(k+j)|² + w_θ · 2 (1 - cos(θ_j - θ_r(k+j)))
                  + w_v |(v_j, ω_j) - (v_r, ω_r)(k+j)|² + ρ σ_j
       + Σ_{j=0..N-1} w_u |u_j|² + w_Δ |u_j - u_{j-1}|²
@@ -25,8 +25,10 @@ constraints make the detour. Samples past the end of the reference repeat its la
 cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
 
 **Soft obstacle constraints** (``NMPCOptions.violation_weight`` ρ; None makes them hard, σ =
-0). The slack σ_j is the largest shortfall of any obstacle constraint of period j and costs ρ
-per metre: an exact penalty, so that with ρ above the sum of those constraints' multipliers
+0). The slack σ_j is the largest shortfall of any obstacle constraint of period j, at most the
+inflation (the margin is soft, the footprint itself stays a hard constraint: with unbounded
+slacks a detour start could converge to a plan through the obstacle), and costs ρ per metre:
+an exact penalty, so that with ρ above the sum of those constraints' multipliers
 the solution is the hard problem's wherever that one is feasible (the default 10³ is 40 times
 the largest sum measured on the dev split, docs/references.md). Where it is not, the robot is
 already inside the inflation margin (a model error, the disturbance, the smooth distance's
@@ -138,8 +140,8 @@ class NMPCOptions:
             of full torque on the axis (as ``adaptation_prior``), > 0.
         disturbance_forgetting: its forgetting factor per period, in (0, 1].
         violation_weight: ρ, the exact (L1) penalty per metre on how far the plan's worst
-            obstacle constraint of each period falls short [1/m], > 0; None keeps the obstacle
-            constraints hard. Soft constraints keep the problem feasible once the robot is
+            obstacle constraint of each period falls short [1/m], > 0, the shortfall at most
+            ``inflation``; None keeps the obstacle constraints hard. Soft constraints keep the problem feasible once the robot is
             inside the inflation margin (by a model error or the disturbance), so that the plan
             backs out instead of IPOPT reporting an infeasible problem and the fallback
             creeping on; with ρ above the constraints' multipliers the solution is the hard
@@ -218,6 +220,11 @@ def ipopt_options(max_iter: int) -> dict[str, Any]:
         "ipopt.max_iter": max_iter,
         "ipopt.warm_start_init_point": "yes",
     }
+
+
+def _soft(options: NMPCOptions, polygons: int) -> bool:
+    """Whether the solver has slacks: soft constraints, a margin to soften and obstacles."""
+    return options.violation_weight is not None and options.inflation > 0.0 and polygons > 0
 
 
 def brake_action(velocity: tuple[float, float], task: Task) -> np.ndarray:
@@ -461,7 +468,7 @@ class NMPCPolicy(_TaskPolicy):
         # holds with sigma_j added, and the cost pays rho sigma_j (an exact penalty on the
         # period's worst shortfall).
         rho = opt.violation_weight
-        soft = rho is not None and bool(halfplanes)
+        soft = _soft(opt, len(halfplanes))
         sigma = ca.SX.sym("sigma", n if soft else 0)
         for j in range(n):
             uj = u[2 * j : 2 * j + 2]
@@ -543,12 +550,14 @@ class NMPCPolicy(_TaskPolicy):
         n = self.options.horizon
         polygons = len(self.task.obstacles.polygons)
         n_g = polygons * n * 2 * self.options.contact_checks
-        n_sigma = n if self.options.violation_weight is not None and polygons else 0
+        n_sigma = n if _soft(self.options, polygons) else 0
+        # The slack never exceeds the inflation: the margin is soft, the footprint hard.
+        most = self.options.inflation / SLACK_UNIT
         solution = self._solver(
             x0=np.concatenate([guess, np.zeros(n_sigma)]),
             p=params,
             lbx=np.concatenate([np.full(2 * n, -1.0), np.zeros(n_sigma)]),
-            ubx=np.concatenate([np.full(2 * n, 1.0), np.full(n_sigma, np.inf)]),
+            ubx=np.concatenate([np.full(2 * n, 1.0), np.full(n_sigma, most)]),
             lbg=np.zeros(n_g),
             ubg=np.full(n_g, np.inf),
             **multipliers,

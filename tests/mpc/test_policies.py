@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import gym_cnc  # noqa: F401  (registers the ids)
+from baselines.comparison.scenarios import SCENARIOS
 from baselines.mpc import oracle
 from baselines.mpc.nmpc import (
     DisturbanceEstimate,
@@ -131,6 +132,18 @@ def test_soft_obstacle_constraints_back_out_where_the_hard_ones_have_no_solution
     assert soft.fallbacks == 0 and soft.softened == 1
     # The obstacle is ahead (+x): the plan backs away from it on both wheels.
     assert np.all(action < -0.5)
+
+
+def test_soft_obstacle_constraints_soften_the_margin_not_the_footprint() -> None:
+    # On this episode (a robot 20 % lighter than the nominal) a detour start at step 3 once
+    # converged, with unbounded slacks, to a plan 0.33 m deep through the obstacle, and the
+    # robot hit it at step 4. The slack is now at most the inflation.
+    env = SCENARIOS["lemniscate-obstacle-light"].make_env()
+    policy = NMPCPolicy(env)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        m = metrics(rollout(env, policy, seed=1001))
+    assert _completed(m) and m["collision_steps"] == 0
 
 
 def test_soft_obstacle_constraints_solve_the_hard_problem_where_it_has_a_solution() -> None:
