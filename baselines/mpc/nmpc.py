@@ -141,11 +141,12 @@ class NMPCOptions:
         disturbance_forgetting: its forgetting factor per period, in (0, 1].
         violation_weight: ρ, the exact (L1) penalty per metre on how far the plan's worst
             obstacle constraint of each period falls short [1/m], > 0, the shortfall at most
-            ``inflation``; None keeps the obstacle constraints hard. Soft constraints keep the problem feasible once the robot is
-            inside the inflation margin (by a model error or the disturbance), so that the plan
-            backs out instead of IPOPT reporting an infeasible problem and the fallback
-            creeping on; with ρ above the constraints' multipliers the solution is the hard
-            one wherever that is feasible (docs/references.md).
+            ``inflation``; None keeps the obstacle constraints hard. Soft constraints keep the
+            problem feasible once the robot is inside the inflation margin (by a model error or
+            the disturbance), so that the plan backs out instead of IPOPT reporting an
+            infeasible problem and the fallback creeping on; with ρ above the constraints'
+            multipliers the solution is the hard one wherever that is feasible
+            (docs/references.md).
     """
 
     horizon: int = 6
