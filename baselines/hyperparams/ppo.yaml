@@ -56,6 +56,10 @@ gym_cnc/LemniscateObstacle-v0:
 # seed's Square-v0 model instead (init_from, zero_unseen; seed 1), it tracked but collided in
 # every dev episode of every evaluation up to 120 k steps: it learnt to pass the training
 # obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
+# Retrained with this file once the env checked contact over the whole period (the five seeds,
+# 56-92 s each): kept dev evaluations at 150 k, 100 k, 150 k, 120 k and 120 k steps (seeds
+# 0-4), none failing, MSE x 0.030-0.18, y 0.0087-0.042, θ 0.063-0.69 (seed 3's θ; the others
+# 0.063-0.094).
 gym_cnc/SquareObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
