@@ -49,6 +49,9 @@ default:
 # The obstacle ids: train without ending the episode on contact (the collision term, -10 per
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. Evaluation uses the dev scenarios, which do terminate.
+# Retrained with this file once the env checked contact over the whole period (the five seeds,
+# 57-67 s each): kept dev evaluations at 100 k, 130 k, 140 k, 120 k and 120 k steps (seeds
+# 0-4), none failing, MSE x 0.0011-0.0020, y 0.0052-0.0066, θ 0.020-0.030.
 gym_cnc/LemniscateObstacle-v0:
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 # SquareObstacle-v0 from scratch (seed 0, 150 k steps) avoids the dev obstacles but lags behind
