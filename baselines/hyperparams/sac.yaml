@@ -79,6 +79,9 @@ gym_cnc/Square-v0:
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+# SquareObstacle-v0 retrained with this file once the env checked contact over the whole period
+# (with TD3's, see td3.yaml; 276-307 s per run): every seed kept a clean dev evaluation, MSE x
+# 0.0054-0.026 (seeds 0, 1, 2, 4) and 0.33 (seed 3).
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}

@@ -66,6 +66,10 @@ gym_cnc/Square-v0:
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+# Retrained with this file once the env checked contact over the whole period (`python -m
+# baselines.rl.sweep --algos td3 sac --envs gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4
+# --ship`, 166-186 s per run): kept dev MSE x 0.0039 and 0.032 (seeds 0, 1, clean), 0.91,
+# 0.40 and 0.47 (seeds 2-4; seeds 2 and 4 failing 67 % and 33 % of those dev episodes).
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
