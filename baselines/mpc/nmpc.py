@@ -468,8 +468,8 @@ class NMPCPolicy(_TaskPolicy):
         # With soft constraints, one slack per period: every obstacle constraint of period j
         # holds with sigma_j added, and the cost pays rho sigma_j (an exact penalty on the
         # period's worst shortfall).
-        rho = opt.violation_weight
         soft = _soft(opt, len(halfplanes))
+        penalty = SLACK_UNIT * (opt.violation_weight or 0.0)
         sigma = ca.SX.sym("sigma", n if soft else 0)
         for j in range(n):
             uj = u[2 * j : 2 * j + 2]
@@ -497,8 +497,8 @@ class NMPCPolicy(_TaskPolicy):
                     points, planes, opt.sharpness, robot.footprint_radius, opt.inflation, h, slack
                 )
                 clearances += [g + SLACK_UNIT * sigma[j] for g in period] if soft else period
-            if rho is not None and soft:
-                cost += rho * SLACK_UNIT * sigma[j]
+            if soft:
+                cost += penalty * sigma[j]
         nlp = {"x": ca.vertcat(u, sigma), "p": p, "f": cost, "g": ca.vertcat(*clearances)}
         return ca.nlpsol("nmpc", "ipopt", nlp, ipopt_options(opt.max_iter))
 
@@ -515,6 +515,19 @@ class NMPCPolicy(_TaskPolicy):
         )
         self._solver = _SOLVERS.get(key, lambda: self._build(task))
         n = self.options.horizon
+        polygons = len(task.obstacles.polygons)
+        n_g = polygons * n * 2 * self.options.contact_checks
+        n_sigma = n if _soft(self.options, polygons) else 0
+        # Bounds of every solve of the episode. The slack never exceeds the inflation: the
+        # margin is soft, the footprint hard.
+        most = self.options.inflation / SLACK_UNIT
+        self._bounds = {
+            "lbx": np.concatenate([np.full(2 * n, -1.0), np.zeros(n_sigma)]),
+            "ubx": np.concatenate([np.full(2 * n, 1.0), np.full(n_sigma, most)]),
+            "lbg": np.zeros(n_g),
+            "ubg": np.full(n_g, np.inf),
+        }
+        self._no_slack = np.zeros(n_sigma)
         self._guess = np.zeros(2 * n)
         self._multipliers: dict[str, Any] = {}
         self._plan: np.ndarray | None = None  # the last successful plan, shifted per step
@@ -547,20 +560,10 @@ class NMPCPolicy(_TaskPolicy):
     def _solve(
         self, params: np.ndarray, guess: np.ndarray, multipliers: dict[str, Any]
     ) -> tuple[Any, str]:
-        assert self.task is not None
-        n = self.options.horizon
-        polygons = len(self.task.obstacles.polygons)
-        n_g = polygons * n * 2 * self.options.contact_checks
-        n_sigma = n if _soft(self.options, polygons) else 0
-        # The slack never exceeds the inflation: the margin is soft, the footprint hard.
-        most = self.options.inflation / SLACK_UNIT
         solution = self._solver(
-            x0=np.concatenate([guess, np.zeros(n_sigma)]),
+            x0=np.concatenate([guess, self._no_slack]),
             p=params,
-            lbx=np.concatenate([np.full(2 * n, -1.0), np.zeros(n_sigma)]),
-            ubx=np.concatenate([np.full(2 * n, 1.0), np.full(n_sigma, most)]),
-            lbg=np.zeros(n_g),
-            ubg=np.full(n_g, np.inf),
+            **self._bounds,
             **multipliers,
         )
         return solution, str(self._solver.stats()["return_status"])
