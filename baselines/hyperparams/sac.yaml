@@ -76,6 +76,10 @@ default:
 # not the 12 k runs continued: the same seed and settings gave other numbers on this machine).
 gym_cnc/Square-v0:
   timesteps: 40000
+# Retrained with this file once the env checked contact over the whole period (`python -m
+# baselines.rl.sweep --algos sac td3 --envs gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4
+# --ship`, 270-301 s per run): every seed kept a clean dev evaluation (38 k, 12 k, 32 k, 30 k
+# and 38 k steps) with MSE x 0.0014-0.010, y 0.0062-0.027, θ 0.026-0.074.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}

@@ -63,13 +63,18 @@ default:
 # 0.027-0.064, median 0.039, x and y 0.0026-0.019 (12 k: θ 0.05-0.16).
 gym_cnc/Square-v0:
   timesteps: 40000
+# Retrained with this file once the env checked contact over the whole period (the SAC
+# command of sac.yaml's section, 170-189 s per run): every seed kept a clean dev evaluation
+# (18 k, 40 k, 30 k, 32 k and 40 k steps) with MSE x 0.0042-0.069, y 0.0085-0.057, θ
+# 0.041-0.20 (seed 4 now tracks: θ 0.041 against its 10 k one's 0.44).
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-# Retrained with this file once the env checked contact over the whole period (`python -m
-# baselines.rl.sweep --algos td3 sac --envs gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4
-# --ship`, 166-186 s per run): kept dev MSE x 0.0039 and 0.032 (seeds 0, 1, clean), 0.91,
-# 0.40 and 0.47 (seeds 2-4; seeds 2 and 4 failing 67 % and 33 % of those dev episodes).
+# SquareObstacle-v0 retrained with this file once the env checked contact over the whole
+# period (`python -m baselines.rl.sweep --algos td3 sac --envs gym_cnc/SquareObstacle-v0
+# --seeds 0 1 2 3 4 --ship`, 166-186 s per run): kept dev MSE x 0.0039 and 0.032 (seeds 0, 1,
+# clean), 0.91, 0.40 and 0.47 (seeds 2-4; seeds 2 and 4 failing 67 % and 33 % of those dev
+# episodes).
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
