@@ -120,8 +120,14 @@ def make_env(policy: str, scenario: ComparisonScenario, train_seed: int | None =
 
 
 def policy_options(policy: str, episode_seed: int) -> dict[str, Any]:
-    """The keyword arguments of ``make_policy``: the PSO seed for the cognitive policies."""
-    return {"seed": episode_seed} if policy.startswith("cognitive") else {}
+    """The keyword arguments of ``make_policy``: the episode seed as the PSO seed, for the
+    cognitive policies (``seed``) and the nmpc ones (``replan_seed``, used where they track the
+    re-planned reference), so that the two re-plan the same path."""
+    if policy.startswith("cognitive"):
+        return {"seed": episode_seed}
+    if policy.startswith("nmpc"):
+        return {"replan_seed": episode_seed}
+    return {}
 
 
 def build_policy(
@@ -133,7 +139,7 @@ def build_policy(
 ) -> Any:
     """The policy ``policy`` for one episode of ``scenario`` in ``env``.
 
-    Scripted policies are built afresh (the cognitive ones with the episode seed as PSO seed);
+    Scripted policies are built afresh (:func:`policy_options`);
     RL models are loaded once per process (with ``torch.set_num_threads(1)``: one core per
     worker, and the same arithmetic everywhere).
     """

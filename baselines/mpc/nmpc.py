@@ -20,9 +20,19 @@ integrator (``baselines.mpc.model.period_step``) on the *nominal* robot of
 ``env.unwrapped.task``, its torques scaled by the on-line gain ratios below and with the
 disturbance estimated below (both by default): the policy knows what ``cognitive`` knows (the
 task: reference, obstacle polygons, nominal robot) and nothing more, and assumes the paper's
-disturbance frequency. The reference is the environment's, not a re-planned one: the obstacle
-constraints make the detour. Samples past the end of the reference repeat its last. The heading
+disturbance frequency. Samples past the end of the reference repeat its last. The heading
 cost 2 (1 - cos e) equals e² to fourth order and has no wrap.
+
+**The reference tracked** (``NMPCOptions.reference``). ``"task"`` tracks the environment's
+reference and lets the obstacle constraints make the detour: the position cost then pulls the
+plan towards the obstacle all the way round it. ``"replanned"`` tracks the reference re-planned
+around the obstacles at the episode start by the same PSO planner, settings and seed as
+``cognitive`` (``baselines.cognitive.planner.replan``, eqs. 30–38; the seed
+``NMPCOptions.replan_seed``, the episode seed in the comparison), so that the two controllers
+follow the same path on equal information; the obstacle constraints stay. Where the planner
+fails (``ReplanResult.ok`` false) the policy tracks the environment's reference instead and
+``NMPCPolicy.replan_result`` says why. Either way the environment scores the episode against
+its own reference (eq. 41).
 
 **Soft obstacle constraints** (``NMPCOptions.violation_weight`` ρ; None makes them hard, σ =
 0). The slack σ_j is the largest shortfall of any obstacle constraint of period j, at most the
@@ -81,6 +91,7 @@ import casadi as ca
 import gymnasium as gym
 import numpy as np
 
+from baselines.cognitive.planner import ReplanResult, replan
 from baselines.cognitive.policy import _TaskPolicy, measured_pose
 from baselines.mpc import model
 from gym_cnc import dynamics
@@ -94,6 +105,8 @@ SOFTENED = 1e-4
 # metres would relax every obstacle constraint by 1 cm at the first iterate and lead IPOPT to
 # other local minima than the hard problem's; in millimetres the start relaxes them by 10 µm.
 SLACK_UNIT = 1e-3
+# What NMPCOptions.reference takes.
+REFERENCES = ("task", "replanned")
 # Solvers by (options, nominal robot, Ts, obstacles): the same for every episode of a scenario.
 _SOLVERS = model.SolverCache()
 
@@ -147,6 +160,11 @@ class NMPCOptions:
             infeasible problem and the fallback creeping on; with ρ above the constraints'
             multipliers the solution is the hard one wherever that is feasible
             (docs/references.md).
+        reference: the reference tracked, ``"task"`` (the environment's) or ``"replanned"``
+            (re-planned around the obstacles by PSO, as ``cognitive`` does); see the module
+            docstring.
+        replan_seed: the seed of the PSO generator with ``reference="replanned"`` (one fresh
+            ``numpy.random.Generator`` per episode), >= 0.
     """
 
     horizon: int = 6
@@ -155,7 +173,7 @@ class NMPCOptions:
     velocity_weight: float = 0.03
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
-    inflation: float = 0.02
+    inflation: float = 0.01
     contact_checks: int = 4
     sharpness: float = 60.0
     max_iter: int = 100
@@ -169,8 +187,19 @@ class NMPCOptions:
     disturbance_prior: float = 1e-3
     disturbance_forgetting: float = 1.0
     violation_weight: float | None = 1e3
+    reference: str = "replanned"
+    replan_seed: int = 0
 
     def __post_init__(self) -> None:
+        if self.reference not in REFERENCES:
+            raise ValueError(
+                f"NMPCOptions.reference must be one of {', '.join(map(repr, REFERENCES))}, "
+                f"got {self.reference!r}"
+            )
+        seed = self.replan_seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"NMPCOptions.replan_seed must be an integer >= 0, got {seed!r}")
+        object.__setattr__(self, "replan_seed", int(seed))
         for name in ("horizon", "contact_checks", "max_iter"):
             object.__setattr__(
                 self, name, model.option_count("NMPCOptions", name, getattr(self, name))
@@ -432,6 +461,7 @@ class NMPCPolicy(_TaskPolicy):
         self.fallbacks = 0
         self.softened = 0
         self.solve_status: list[str] = []
+        self.replan_result: ReplanResult | None = None
         self._solver: Any = None
 
     # -- building ------------------------------------------------------------------------
@@ -503,12 +533,31 @@ class NMPCPolicy(_TaskPolicy):
         return ca.nlpsol("nmpc", "ipopt", nlp, ipopt_options(opt.max_iter))
 
     def reset(self) -> None:
-        """Read the task, build the solver for its obstacles, clear the warm start."""
+        """Read the task, re-plan its reference (``reference="replanned"``), build the solver
+        for its obstacles, clear the warm start."""
         super().reset()
         assert self.task is not None
         task = self.task
+        self.replan_result = None
+        if self.options.reference == "replanned" and len(task.obstacles.polygons):
+            self.replan_result = replan(
+                task.reference,
+                [np.asarray(p) for p in task.obstacles.polygons],
+                rng=np.random.default_rng(self.options.replan_seed),
+                origin=task.initial_pose,
+            )
+            if self.replan_result.ok:
+                self.reference = self.replan_result.reference
+            else:
+                warnings.warn(
+                    f"nmpc: re-planning failed ({self.replan_result.reason}); tracking the "
+                    "environment's reference",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+        # The solver does not depend on the reference tracked.
         key = (
-            self.options,
+            dataclasses.replace(self.options, reference="task", replan_seed=0),
             task.robot,
             task.control_dt,
             model.polygons_key(task.obstacles.polygons),
@@ -593,7 +642,8 @@ class NMPCPolicy(_TaskPolicy):
         assert self.task is not None and self.reference is not None
         ref = self.reference
         n = self.options.horizon
-        pose = measured_pose(obs, ref, self.k)
+        # The observation is relative to the environment's reference, whichever is tracked.
+        pose = measured_pose(obs, self.task.reference, self.k)
         velocity = (float(obs[6]), float(obs[7]))
         rows = np.minimum(np.arange(self.k + 1, self.k + 1 + n), ref.num_samples - 1)
         targets = np.stack(

@@ -1,9 +1,11 @@
 """``python -m baselines.mpc.tune``: choose ``nmpc``'s defaults on the dev split.
 
 A full grid over the horizon N, the heading weight w_θ, the velocity weight w_v, the
-obstacle inflation and the two on-line estimates, of the gain ratios and of a sinusoidal
-disturbance (``NMPCOptions``); the other fields keep their defaults. Every candidate
-runs ``NMPCPolicy`` for the first ``--episodes`` episode seeds of every dev scenario
+obstacle inflation, the two on-line estimates, of the gain ratios and of a sinusoidal
+disturbance, and the reference tracked (the environment's or the PSO-re-planned one)
+(``NMPCOptions``); the other fields keep their defaults. Every candidate runs
+``NMPCPolicy`` for the first ``--episodes`` episode seeds of every dev scenario, the PSO
+seed being the episode seed as in the comparison
 (``baselines.comparison.scenarios``; the tuner refuses any other split). Candidates are
 ranked as the cognitive tuner ranks them (``baselines.cognitive.tune.score``): episodes not
 completed first, then the mean MSE x + MSE y over the completed ones, then their mean MSE θ;
@@ -66,6 +68,7 @@ TUNED = (
     "inflation",
     "gain_adaptation",
     "disturbance_estimate",
+    "reference",
 )
 KEPT = ("mse_x", "mse_y", "mse_theta", "min_clearance", "terminated", "truncated")
 # The earlier grid, which chose the two on-line estimates (both on) that the default grid
@@ -77,6 +80,7 @@ ESTIMATES_GRID: dict[str, tuple[Any, ...]] = {
     "inflation": (0.02, 0.04),
     "gain_adaptation": (False, True),
     "disturbance_estimate": (False, True),
+    "reference": ("task",),
 }
 ESTIMATES_OUT = "baselines/mpc/data/tuning-estimates.json"
 ESTIMATES_BLOCK = "nmpc-tune-estimates"
@@ -90,7 +94,7 @@ class Args:
     """horizons N to try [control periods]"""
     heading_weight: tuple[float, ...] = (0.03, 0.1)
     """heading weights w_θ to try"""
-    velocity_weight: tuple[float, ...] = (0.03, 0.1, 0.3)
+    velocity_weight: tuple[float, ...] = (0.03, 0.1)
     """velocity weights w_v to try"""
     inflation: tuple[float, ...] = (0.01, 0.02)
     """obstacle inflations to try [m]"""
@@ -100,6 +104,9 @@ class Args:
     disturbance_estimate: tuple[bool, ...] = (True,)
     """the on-line sinusoidal disturbance estimate (NMPCOptions.disturbance_estimate): on, as
     the estimates' grid chose"""
+    reference: tuple[str, ...] = ("task", "replanned")
+    """the references to try (NMPCOptions.reference): the environment's, and the one
+    re-planned by PSO as cognitive does"""
     scenarios: tuple[str, ...] = DEV_SCENARIOS
     """dev scenarios; any other split is refused"""
     episodes: int = EPISODES
@@ -132,7 +139,8 @@ def run_episode(job: tuple[NMPCOptions, str, int]) -> dict[str, Any]:
     """One episode of one candidate; the metrics kept, the fallbacks and the compute times."""
     options, scenario, seed = job
     env = SCENARIOS[scenario].make_env()
-    policy = NMPCPolicy(env, options)
+    # The PSO seed is the episode seed, as in the comparison (baselines.comparison.jobs).
+    policy = NMPCPolicy(env, dataclasses.replace(options, replan_seed=seed))
     episode = rollout(env, policy, seed=seed)
     env.close()
     values = metrics(episode)
@@ -165,8 +173,8 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         " [rad²] over the completed episodes.",
         "",
         "| rank | horizon N | w_θ | w_v | inflation [m] | gain adaptation | disturbance estimate"
-        " | failures | MSE x + y | MSE θ | fallbacks | median compute [ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        " | reference | failures | MSE x + y | MSE θ | fallbacks | median compute [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ranked = sorted(record["candidates"], key=lambda c: (tuple(c["score"]), c["index"]))
     for rank, c in enumerate(ranked, 1):
@@ -175,7 +183,7 @@ def doc_lines(record: dict[str, Any]) -> list[str]:
         lines.append(
             f"| {rank} | {s['horizon']} | {s['heading_weight']:g} | {s['velocity_weight']:g} | "
             f"{s['inflation']:g} | {_on_off(s['gain_adaptation'])} | "
-            f"{_on_off(s['disturbance_estimate'])} | {f} | "
+            f"{_on_off(s['disturbance_estimate'])} | {s['reference']} | {f} | "
             f"{xy:.3g} | {th:.3g} | {c['fallbacks']} | {1e3 * c['median_compute_s']:.0f} |"
         )
     chosen = record["chosen"]

@@ -81,6 +81,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
         inflation=(0.03,),
         gain_adaptation=(True,),
         disturbance_estimate=(False,),
+        reference=("replanned",),
         scenarios=("dev-square-obstacle-early",),
         episodes=1,
         workers=1,
@@ -101,6 +102,7 @@ def test_a_small_run_writes_the_record_and_the_block(tmp_path: Path) -> None:
     assert "--block small-block" in record["command"]
     assert "--horizon 4 6" in record["command"]
     assert "--disturbance-estimate off" in record["command"]
+    assert "--reference replanned" in record["command"]
     assert f"--out {tmp_path / 't.json'}" in record["command"]
     assert tune.parse_args(record["command"].split()[3:]) == dataclasses.replace(
         args, doc=tune.DEFAULT_DOC, workers=None, progress=True

@@ -26,6 +26,7 @@ from baselines.policies import make_policy
 from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams
 from gym_cnc.evaluation import metrics, rollout
+from gym_cnc.geometry import rectangle
 from gym_cnc.registration import PAPER_OBSTACLES
 
 
@@ -69,6 +70,11 @@ def _completed(m: dict[str, float]) -> bool:
         ("violation_weight", 0.0),
         ("violation_weight", -1e3),
         ("violation_weight", "hard"),
+        ("reference", "replan"),
+        ("reference", None),
+        ("replan_seed", -1),
+        ("replan_seed", 1.5),
+        ("replan_seed", True),
     ],
 )
 def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
@@ -150,11 +156,62 @@ def test_soft_obstacle_constraints_soften_the_margin_not_the_footprint() -> None
 def test_soft_obstacle_constraints_solve_the_hard_problem_where_it_has_a_solution() -> None:
     # An exact penalty above the constraints' multipliers changes nothing while the hard
     # problem is feasible, up to IPOPT's tolerance.
-    soft, policy = _run("nmpc", "gym_cnc/SquareObstacle-v0")
-    hard, _ = _run("nmpc", "gym_cnc/SquareObstacle-v0", violation_weight=None)
+    # Pinned to an episode whose hard problem has a solution at every step (tracking the
+    # environment's reference, 2 cm margin): with the defaults, the margin is entered once.
+    pinned = {"reference": "task", "inflation": 0.02}
+    soft, policy = _run("nmpc", "gym_cnc/SquareObstacle-v0", **pinned)
+    hard, _ = _run("nmpc", "gym_cnc/SquareObstacle-v0", violation_weight=None, **pinned)
     assert policy.softened == 0 and _completed(soft) and _completed(hard)
     for key in ("mse_x", "mse_y", "mse_theta", "min_clearance"):
         assert soft[key] == pytest.approx(hard[key], rel=1e-4)
+
+
+def test_replanned_nmpc_tracks_cognitive_s_path_and_measures_on_the_env_s() -> None:
+    # On this dev episode, rebuilding the pose from the re-planned reference (rather than the
+    # environment's, which the observation is relative to) drove the robot into the obstacle.
+    scenario = SCENARIOS["dev-lemniscate-obstacle-bottom"]
+    seed = scenario.seeds[0]
+    env = scenario.make_env()
+    policy = make_policy("nmpc", env, reference="replanned", replan_seed=seed)
+    m = metrics(rollout(env, policy, seed=seed), policy.reference)
+    assert _completed(m) and m["collision_steps"] == 0 and policy.fallbacks == 0
+    assert policy.replan_result.ok and policy.reference is policy.replan_result.reference
+    # It follows the detour, not the original.
+    assert m["replanned_mse_x"] + m["replanned_mse_y"] < m["mse_x"] + m["mse_y"]
+    # cognitive, seeded alike, re-plans the same path.
+    other = scenario.make_env()
+    cognitive = make_policy("cognitive", other, seed=seed)
+    other.reset(seed=seed)
+    cognitive.reset()
+    for name in ("x", "y", "theta", "v", "omega"):
+        np.testing.assert_array_equal(
+            getattr(cognitive.reference, name), getattr(policy.reference, name)
+        )
+
+
+def test_replanned_nmpc_is_the_task_one_without_obstacles() -> None:
+    task, _ = _run("nmpc", "gym_cnc/Square-v0", reference="task")
+    replanned, policy = _run("nmpc", "gym_cnc/Square-v0", reference="replanned")
+    assert policy.replan_result is None
+    assert policy.reference is policy.env.unwrapped.task.reference
+    timed = {key for key in task if "compute" in key}
+    assert {k: v for k, v in task.items() if k not in timed} == {
+        k: v for k, v in replanned.items() if k not in timed
+    }
+
+
+def test_replanned_nmpc_tracks_the_env_s_reference_where_re_planning_fails() -> None:
+    # A straight line along +x whose last sample is inside a box: no detour reaches it.
+    line = {"type": "waypoints", "points": [[0.0, 0.0, 0.0], [10.0, 1.25, 0.0]]}
+    env = gym.make(
+        "gym_cnc/Tracking-v0", trajectory=line, obstacles=[rectangle((1.25, 0.0), (0.2, 0.2))]
+    )
+    policy = NMPCPolicy(env, NMPCOptions(reference="replanned"))
+    env.reset(seed=0)
+    with pytest.warns(RuntimeWarning, match="re-planning failed .*tracking the environment's"):
+        policy.reset()
+    assert not policy.replan_result.ok
+    assert policy.reference is env.unwrapped.task.reference
 
 
 def test_nmpc_tracks_better_than_fixed_gain_backstepping() -> None:
@@ -326,17 +383,21 @@ def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
             disturbance={"mode": "torque", "amplitude": (amplitude, amplitude), "phase": 0.7},
         )
 
+    # Tracking the environment's reference: with the re-planned one (the default) nmpc fails
+    # at this amplitude too, at step 2: its first plan turns onto the detour before the
+    # estimate has seen a period, the disturbance takes the robot to 1.5 m/s and every start
+    # of step 1 fails (docs/references.md).
+    task = {"reference": "task"}
     for name in ("nmpc-nominal", "nmpc-no-observer"):  # without the estimate, both collide
-        assert metrics(rollout(plain := env(), make_policy(name, plain), seed=None))["terminated"]
+        plain = env()
+        assert metrics(rollout(plain, make_policy(name, plain, **task), seed=None))["terminated"]
     observer_env = env()
-    policy = make_policy("nmpc", observer_env)
+    policy = make_policy("nmpc", observer_env, **task)
     observed = metrics(rollout(observer_env, policy, seed=None))
     assert _completed(observed) and observed["min_clearance"] > 0.0
-    # At the test split's amplitude nmpc completes too, and each variant either fails or
-    # tracks worse in position. (Measured: nmpc 0.023 m², nmpc-nominal 0.031 m²,
-    # nmpc-no-observer collides at step 2. With hard obstacle constraints all three had
-    # completed, nmpc at 0.0076 m²: where every start failed at step 6 the fallback's old plan
-    # happened to lead to a better path than the soft problem's solution.)
+    # At the test split's amplitude nmpc (the defaults) completes, and each variant either
+    # fails or tracks worse in position. (Measured: nmpc 0.0042 m², nmpc-nominal 0.024 m²,
+    # nmpc-no-observer collides at step 3.)
     position = {}
     for name in ("nmpc", "nmpc-no-observer", "nmpc-nominal"):
         m = metrics(rollout(weaker := env(0.01), make_policy(name, weaker), seed=None))
