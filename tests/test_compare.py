@@ -538,6 +538,22 @@ def test_planned_reference_starts_at_the_original_first_sample() -> None:
     assert jobs.planned_reference(make_policy("backstepping", env), original) is None
 
 
+def test_nmpc_s_re_planned_path_is_scored_only_where_it_followed_one() -> None:
+    spec = SCENARIOS["square-obstacle-paper"]
+    env = spec.make_env()
+    agent = make_policy("nmpc", env, replan_seed=0)
+    env.reset(seed=0)
+    agent.reset()
+    original = env.unwrapped.task.reference  # type: ignore[attr-defined]
+    planned = jobs.planned_reference(agent, original)
+    assert planned is not None and agent.replan_result.ok
+    np.testing.assert_array_equal(planned.y[1:], agent.reference.y[1:])
+    assert not np.array_equal(planned.y, original.y)
+    task = make_policy("nmpc", env, reference="task")
+    task.reset()
+    assert jobs.planned_reference(task, original) is None
+
+
 def test_timing_block_keeps_one_line_per_command(tmp_path: Path) -> None:
     readme = tmp_path / "README.md"
     readme.write_text(f"a\n{report.TIMING_BEGIN}\n{report.TIMING_END}\nb\n")

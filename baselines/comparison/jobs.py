@@ -203,17 +203,30 @@ class JobResult:
     warnings: tuple[str, ...] = ()
 
 
+def followed_reference(agent: Any, original: Reference) -> Reference | None:
+    """The reference ``agent`` followed where it is its own: always for the cognitive policies,
+    for ``nmpc`` when it tracked the path it re-planned (``replan_result`` ok); else None."""
+    followed = getattr(agent, "reference", None)
+    if isinstance(agent, CognitivePolicy):
+        return followed
+    outcome = getattr(agent, "replan_result", None)
+    if outcome is None or not outcome.ok or followed is original:
+        return None
+    return followed
+
+
 def planned_reference(agent: Any, original: Reference) -> Reference | None:
     """The re-planned path as planned, for the ``replanned_mse_*`` metrics; None if not re-planning.
 
-    The cognitive policies follow their re-planned reference (``agent.reference``), whose first
-    sample the planner moves to the robot's start pose when a detour begins there. Scoring
-    against that would drop the start offset from the error, so the path scored here is the
-    one followed with its first sample put back to the original reference's.
+    The cognitive policies, and ``nmpc`` on its default reference, follow their re-planned
+    reference (:func:`followed_reference`), whose first sample the planner moves to the robot's
+    start pose when a detour begins there. Scoring against that would drop the start offset from
+    the error, so the path scored here is the one followed with its first sample put back to the
+    original reference's.
     """
-    if not isinstance(agent, CognitivePolicy) or agent.reference is None:
+    followed = followed_reference(agent, original)
+    if followed is None:
         return None
-    followed = agent.reference
     x, y, theta = followed.x.copy(), followed.y.copy(), followed.theta.copy()
     x[0], y[0], theta[0] = original.x[0], original.y[0], original.theta[0]
     return dataclasses.replace(followed, x=x, y=y, theta=theta)
@@ -249,10 +262,10 @@ def run_job(job: Job) -> JobResult:
     if outcome is not None:
         replan = "ok" if outcome.ok else f"failed: {outcome.reason}"
     followed = None
-    if job.keep_episode and isinstance(agent, CognitivePolicy):
-        reference = agent.reference
-        if reference is not None and reference is not env.unwrapped.task.reference:
-            followed = np.stack([reference.x, reference.y], axis=1)
+    original = env.unwrapped.task.reference
+    reference = followed_reference(agent, original) if job.keep_episode else None
+    if reference is not None and reference is not original:
+        followed = np.stack([reference.x, reference.y], axis=1)
     timing["wall_s"] = time.perf_counter() - start
     return JobResult(
         job=job,
