@@ -47,6 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 from baselines.cognitive.obstacle_model import ObstacleNet, build_nets
 from baselines.cognitive.pso import CostFn, PSOParams, minimize
 from gym_cnc.geometry import FloatArray, wrap_angle
+from gym_cnc.scenario import Task
 from gym_cnc.trajectories import Reference
 
 # The obstacle margin [m]: the robot's footprint radius (RobotParams.footprint_radius) plus a
@@ -610,6 +611,19 @@ def replan(
         crossings=crossings,
         detours=tuple(detours),
         nets=nets,
+    )
+
+
+def replan_task(task: Task, params: PlannerParams | None, seed: int) -> ReplanResult:
+    """:func:`replan` of an episode's task: its reference round its obstacles, from its initial
+    pose, PSO drawing from ``numpy.random.default_rng(seed)``. What ``cognitive`` and ``nmpc``
+    do at an episode start, so that with one seed they plan one path."""
+    return replan(
+        task.reference,
+        [np.asarray(p) for p in task.obstacles.polygons],
+        params,
+        np.random.default_rng(seed),
+        origin=task.initial_pose,
     )
 
 

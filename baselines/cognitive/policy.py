@@ -60,7 +60,7 @@ from baselines.cognitive import identifier as ident
 from baselines.cognitive import identifier_io as weights
 from baselines.cognitive import identifier_learning as learning
 from baselines.cognitive.feedback import GainDesign, Law
-from baselines.cognitive.planner import PlannerParams, replan, stop_short
+from baselines.cognitive.planner import PlannerParams, replan_task, stop_short
 from gym_cnc import dynamics
 from gym_cnc.dynamics import RobotParams
 from gym_cnc.geometry import wrap_angle
@@ -316,15 +316,8 @@ class CognitivePolicy(_TaskPolicy):
             self.design = GainDesign(dt=task.control_dt)
         self.replan_result = None
         self.fallback_sample = None
-        polygons = [np.asarray(p) for p in task.obstacles.polygons]
-        if self.replan and polygons:
-            result = replan(
-                task.reference,
-                polygons,
-                self.planner,
-                np.random.default_rng(self.seed),
-                origin=task.initial_pose,
-            )
+        if self.replan and len(task.obstacles.polygons):
+            result = replan_task(task, self.planner, self.seed)
             self.replan_result = result
             self.reference = result.reference
             if not result.ok:

@@ -203,14 +203,14 @@ class JobResult:
     warnings: tuple[str, ...] = ()
 
 
-def followed_reference(agent: Any, original: Reference) -> Reference | None:
+def followed_reference(agent: Any) -> Reference | None:
     """The reference ``agent`` followed where it is its own: always for the cognitive policies,
     for ``nmpc`` when it tracked the path it re-planned (``replan_result`` ok); else None."""
     followed = getattr(agent, "reference", None)
     if isinstance(agent, CognitivePolicy):
         return followed
     outcome = getattr(agent, "replan_result", None)
-    if outcome is None or not outcome.ok or followed is original:
+    if outcome is None or not outcome.ok:
         return None
     return followed
 
@@ -224,7 +224,7 @@ def planned_reference(agent: Any, original: Reference) -> Reference | None:
     the error, so the path scored here is the one followed with its first sample put back to the
     original reference's.
     """
-    followed = followed_reference(agent, original)
+    followed = followed_reference(agent)
     if followed is None:
         return None
     x, y, theta = followed.x.copy(), followed.y.copy(), followed.theta.copy()
@@ -263,7 +263,7 @@ def run_job(job: Job) -> JobResult:
         replan = "ok" if outcome.ok else f"failed: {outcome.reason}"
     followed = None
     original = env.unwrapped.task.reference
-    reference = followed_reference(agent, original) if job.keep_episode else None
+    reference = followed_reference(agent) if job.keep_episode else None
     if reference is not None and reference is not original:
         followed = np.stack([reference.x, reference.y], axis=1)
     timing["wall_s"] = time.perf_counter() - start

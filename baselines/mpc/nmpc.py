@@ -91,7 +91,7 @@ import casadi as ca
 import gymnasium as gym
 import numpy as np
 
-from baselines.cognitive.planner import ReplanResult, replan
+from baselines.cognitive.planner import ReplanResult, replan_task
 from baselines.cognitive.policy import _TaskPolicy, measured_pose
 from baselines.mpc import model
 from gym_cnc import dynamics
@@ -540,12 +540,7 @@ class NMPCPolicy(_TaskPolicy):
         task = self.task
         self.replan_result = None
         if self.options.reference == "replanned" and len(task.obstacles.polygons):
-            self.replan_result = replan(
-                task.reference,
-                [np.asarray(p) for p in task.obstacles.polygons],
-                rng=np.random.default_rng(self.options.replan_seed),
-                origin=task.initial_pose,
-            )
+            self.replan_result = replan_task(task, None, self.options.replan_seed)
             if self.replan_result.ok:
                 self.reference = self.replan_result.reference
             else:
