@@ -142,12 +142,15 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Reward
 
     The sum of the named terms of ``gym_cnc.rewards`` (position, heading, effort, smoothness,
-    collision), each reported in ``info`` as ``reward_<name>``::
+    collision, proximity), each reported in ``info`` as ``reward_<name>``::
 
         r = exp(-d / 0.2) + 0.25 exp(-|e_theta| / 0.5) - 0.05 |u|²/2 - 0.05 |Δu|²/8 - 10 [collided]
+            - w_q max(0, 1 - c / s_q)²
 
     with u = (tau_L, tau_R) / torque_limit the applied torque (in torque mode the clipped action),
-    so the reward is the same function of the physics in every action mode.
+    so the reward is the same function of the physics in every action mode, and c the clearance
+    [m]. The proximity term (clipped at contact: in [-w_q, 0]) is off by default (w_q = 0);
+    ``reward_weights`` sets w_q and s_q (default 0.1 m).
 
     ## Starting state
 
@@ -501,6 +504,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             self._effort,
             previous,
             collided,
+            clearance,
             self.reward_weights,
         )
         terminated, truncated = observation.episode_end(
@@ -668,7 +672,9 @@ def _reward_weights(value: RewardWeights | Mapping[str, Any] | None) -> RewardWe
             f"got {value!r}"
         )
     # Each term is at most its weight in size (rewards.py), so a finite sum keeps r finite.
-    total = sum(abs(getattr(value, f)) for f in ("position", "heading", "effort", "smoothness"))
+    total = sum(
+        abs(getattr(value, f)) for f in ("position", "heading", "effort", "smoothness", "proximity")
+    )
     if not math.isfinite(total + value.collision):
         raise ValueError(f"reward_weights must sum to a finite number, got {value!r}")
     return value

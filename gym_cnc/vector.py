@@ -376,6 +376,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
             (self._effort[:, 0], self._effort[:, 1]),
             (previous[:, 0], previous[:, 1]),
             collided,
+            info["clearance"],
             self._weights,
             xp=np,
         )
@@ -385,7 +386,7 @@ class TrackingVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
                 term[resetting] = 0.0
             terminated[resetting] = False
             truncated[resetting] = False
-        reward = terms[0] + terms[1] + terms[2] + terms[3] + terms[4]
+        reward = terms[0] + terms[1] + terms[2] + terms[3] + terms[4] + terms[5]
         done = terminated | truncated
 
         _add_masks(info, _INFO_MASK_KEYS, np.ones(self.num_envs, dtype=bool))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import pickle
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -320,3 +321,50 @@ def test_scenario_file_errors(tmp_path) -> None:
     broken.write_text("trajectory: square\nobstacles: [[1, 2]\n")
     with pytest.raises(ValueError, match=r"broken.yaml.*line \d+, column \d+"):
         gym.make("gym_cnc/Tracking-v0", scenario=str(broken))
+
+
+def _wall_ahead(**kwargs: Any) -> TrackingEnv:
+    """A straight path into a wall 0.4 m ahead of the start (no disturbance), 30 s long."""
+    return TrackingEnv(
+        trajectory={"type": "waypoints", "points": [[0, 0, 0], [30, 1, 0]]},
+        obstacles=[[[0.4, -0.5], [0.6, -0.5], [0.6, 0.5], [0.4, 0.5]]],
+        disturbance=None,
+        terminate_on_collision=False,
+        **kwargs,
+    )
+
+
+def test_proximity_term_is_off_by_default() -> None:
+    env = _wall_ahead()
+    env.reset(seed=0)
+    clearances = []
+    for _ in range(30):
+        _, reward, _, _, info = env.step(np.array([0.02, 0.02], dtype=np.float32))
+        clearances.append(info["clearance"])
+        assert info["reward_proximity"] == 0.0
+        assert reward == sum(info[f"reward_{t}"] for t in REWARD_TERMS[:5])
+    assert min(clearances) < 0.05  # the robot did come close
+
+
+def test_proximity_term_follows_the_clearance() -> None:
+    weight, scale = 2.0, 0.15
+    env = _wall_ahead(reward_weights={"proximity": weight, "proximity_scale": scale})
+    env.reset(seed=0)
+    seen = {"far": 0, "near": 0, "contact": 0}
+    for _ in range(40):
+        _, reward, _, _, info = env.step(np.array([0.02, 0.02], dtype=np.float32))
+        c = info["clearance"]
+        expected = -weight * min(max(1.0 - c / scale, 0.0), 1.0) ** 2
+        assert info["reward_proximity"] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        assert reward == pytest.approx(sum(info[f"reward_{t}"] for t in REWARD_TERMS), abs=1e-12)
+        seen["far" if c >= scale else "near" if c > 0 else "contact"] += 1
+    assert all(seen.values()), seen  # approached from afar, came near, touched
+
+
+@pytest.mark.parametrize(
+    ("weights", "field"),
+    [({"proximity": -1.0}, "proximity"), ({"proximity_scale": 0.0}, "proximity_scale")],
+)
+def test_bad_proximity_weights_name_the_field(weights: dict[str, float], field: str) -> None:
+    with pytest.raises(ValueError, match=rf"RewardWeights\.{field}"):
+        TrackingEnv(reward_weights=weights)

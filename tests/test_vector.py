@@ -451,3 +451,27 @@ def test_bad_constructor_arguments() -> None:
     with pytest.raises(ValueError, match="autoreset_mode"):
         TrackingVectorEnv(autoreset_mode=AutoresetMode.DISABLED)
     assert TrackingVectorEnv(autoreset_mode="SameStep").autoreset_mode is AutoresetMode.SAME_STEP
+
+
+def test_proximity_reward_equal_to_single_envs() -> None:
+    """With the proximity term on, rows and single envs agree, and it fires before contact."""
+    scales = np.array([0.0, 0.2, 0.5, 1.0])
+    ours, theirs = make_pair(
+        "gym_cnc/Tracking-v0",
+        4,
+        terminate_on_collision=False,
+        max_episode_steps=30,
+        reward_weights={"proximity": 1.5, "proximity_scale": 0.2},
+        **BLOCKED,
+    )
+    ours.reset(seed=0)
+    theirs.reset(seed=0)
+    forward = np.tile(np.array([[0.1, 0.1]], dtype=np.float32), (4, 1)) * scales[:, None]
+    near_only = 0
+    for t in range(40):
+        out, ref = ours.step(forward), theirs.step(forward)
+        np.testing.assert_allclose(out[1], ref[1], rtol=1e-9, atol=1e-12, err_msg=f"step {t}")
+        assert_info_equal(out[4], ref[4], f"step {t}")
+        info = out[4]
+        near_only += int(np.sum((info["reward_proximity"] < 0) & ~info["collided"]))
+    assert near_only > 0
