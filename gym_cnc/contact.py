@@ -14,12 +14,15 @@ speed of the axle centre is at most
     V = max(|v(t0)|, |v(t0) + v' Ts|) + (the disturbance's bound on the speed)
 
 (``"velocity"`` adds at most |A_1|; ``"torque"`` at most |A_1 + A_2| M⁻¹ r⁻¹ Ts). From an instant
-where the gap is g > 0 nothing can be touched for g / V seconds: the check steps by
-max(g, tolerance) / V from the start of the period (the poses from ``gym_cnc.dynamics.step``
-with a ``duration``) and reports contact at the first instant with g <= 0. A touch shallower
-than ``tolerance`` (:data:`CONTACT_TOLERANCE`, 1 mm) can be missed, none deeper. A period whose
-end gap exceeds V Ts is not checked at all (the robot was never closer than that gap minus
-V Ts > 0), so the check costs nothing away from obstacles.
+where the gap is g > 0 nothing can be touched for g / V seconds. The check steps by a
+tighter interval of the same kind: from an instant t the speed is at most
+|v_nominal(t)| + |v'| (s - t) + (the disturbance's bound), so it steps by the Δ at which that
+bound's distance reaches max(g, tolerance), or by max(g, tolerance) / V where that is longer
+(the poses from ``gym_cnc.dynamics.step`` with a ``duration``), and reports contact at the
+first instant with g <= 0. A touch shallower than ``tolerance`` (:data:`CONTACT_TOLERANCE`,
+1 mm) can be missed, none deeper. A period whose end gap exceeds V Ts is not checked at all
+(the robot was never closer than that gap minus V Ts > 0), so the check costs nothing away
+from obstacles.
 
 One implementation on numpy arrays of rows serves both environments: the single environment
 calls it with one row.
@@ -78,6 +81,38 @@ def reach(
     return bound * dt
 
 
+def _speed_slack(
+    disturbance: dynamics.Disturbance | dynamics.DisturbanceRows,
+    params: dynamics.RobotParams,
+    dt: float,
+) -> Any:
+    """W: what the disturbance may add to |v| at any instant of the period [m/s] (:func:`reach`)."""
+    if not disturbance.active:
+        return 0.0
+    a1, a2 = disturbance.amplitude
+    if disturbance.mode == "velocity":
+        return np.abs(a1)
+    return np.abs((a1 + a2) * params.linear_gain) * dt  # "torque": |∫ sin| <= s <= Ts
+
+
+def _safe_interval(
+    gap: FloatArray, v0: FloatArray, a_v: FloatArray, accel: FloatArray, slack: Any, t: FloatArray
+) -> FloatArray:
+    """The longest Δ in which a robot at time t with clearance ``gap`` cannot close it.
+
+    Over [t, t + Δ] the speed is at most b + |v'| (s - t), with b = |v0 + v' t| + W (v is
+    linear in time under a held torque; W is the disturbance's share, :func:`_speed_slack`),
+    so the axle centre moves at most b Δ + |v'| Δ² / 2, which equals the gap at
+    Δ = 2 gap / (b + sqrt(b² + 2 |v'| gap)). Early in a period that ends fast that is far
+    longer than gap / V with V :func:`reach`'s bound over the whole period; :func:`touched`
+    steps by the longer of the two, both being safe. A robot that cannot move (b = v' = 0)
+    gets an infinite interval.
+    """
+    b = np.abs(v0 + a_v * t) + slack
+    with np.errstate(divide="ignore"):
+        return 2.0 * gap / (b + np.sqrt(b * b + 2.0 * accel * gap))
+
+
 def _rows_of(
     disturbance: dynamics.Disturbance | dynamics.DisturbanceRows, rows: IntArray
 ) -> dynamics.Disturbance | dynamics.DisturbanceRows:
@@ -129,12 +164,18 @@ def touched(
     begin = t0[rows] if isinstance(t0, np.ndarray) else t0
     w = _rows_of(disturbance, rows)
     speed = bound[rows] / dt
+    v0 = state[3]
+    a_v, _ = dynamics.accelerations(tau[0], tau[1], params)
+    accel = np.abs(a_v)
+    slack = _speed_slack(w, params, dt)
     t = np.zeros(len(rows))
     g = gap(state[0], state[1], rows)
     found = g <= 0.0
     active = ~found
     while True:
-        t = np.where(active, t + np.maximum(g, tolerance) / speed, t)
+        clear = np.maximum(g, tolerance)
+        step = np.maximum(clear / speed, _safe_interval(clear, v0, a_v, accel, slack, t))
+        t = np.where(active, t + step, t)
         active &= t < dt
         if not active.any():
             break

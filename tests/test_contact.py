@@ -90,10 +90,12 @@ def test_a_robot_crossing_a_wall_between_samples_touched_it() -> None:
     assert hit.tolist() == [False]
 
 
+@pytest.mark.parametrize("torque_limit", [0.02, 0.1])
 @pytest.mark.parametrize("mode", ["none", "velocity", "torque"])
-def test_contact_agrees_with_a_dense_check(mode: str) -> None:
+def test_contact_agrees_with_a_dense_check(mode: str, torque_limit: float) -> None:
     """Never a contact that a dense check does not see; every touch deeper than the tolerance
-    found. Random periods passing near the wall, with each disturbance mode."""
+    found. Random periods passing near the wall, with each disturbance mode; the larger torques
+    accelerate by up to 9 m/s², where the check's interval grows over the period."""
     rng = np.random.default_rng(11)
     w = dynamics.Disturbance(mode, (0.02, -0.01), 2.0, 0.4)
     found = {True: 0, False: 0}
@@ -105,7 +107,7 @@ def test_contact_agrees_with_a_dense_check(mode: str) -> None:
             rng.uniform(0.0, 0.8),
             rng.uniform(-2.0, 2.0),
         )
-        torque = tuple(rng.uniform(-0.02, 0.02, size=2))
+        torque = tuple(rng.uniform(-torque_limit, torque_limit, size=2))
         gaps = dense_gaps(start, torque, 0.9, w)
         if gaps[0] <= 0:
             continue
