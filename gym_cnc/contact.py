@@ -109,7 +109,8 @@ def _safe_interval(
     gets an infinite interval.
     """
     b = np.abs(v0 + a_v * t) + slack
-    with np.errstate(divide="ignore"):
+    # Rows already decided carry an infinite gap: inf / inf is NaN there, and unused.
+    with np.errstate(divide="ignore", invalid="ignore"):
         return 2.0 * gap / (b + np.sqrt(b * b + 2.0 * accel * gap))
 
 
