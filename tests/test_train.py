@@ -729,6 +729,9 @@ def test_shipped_models_live_in_seed_folders(algo: str, env_id: str) -> None:
     for seed in seeds:
         meta = json.loads((family / f"seed{seed}" / "metadata.json").read_text())
         assert meta["seed"] == seed and meta["args"]["env"] == env_id
+        # Made with the shipped hyperparameter file, so that the one sweep command of the
+        # README remakes it: a file changed after its models were trained fails here.
+        assert meta["hyperparams"] == load_hyperparams(algo, env_id), family / f"seed{seed}"
 
 
 @pytest.mark.slow
