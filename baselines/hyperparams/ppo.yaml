@@ -49,22 +49,37 @@ default:
 # The obstacle ids: train without ending the episode on contact (the collision term, -10 per
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. Evaluation uses the dev scenarios, which do terminate.
-# Retrained with this file once the env checked contact over the whole period (the five seeds,
-# 57-67 s each): kept dev evaluations at 100 k, 130 k, 140 k, 120 k and 120 k steps (seeds
-# 0-4), none failing, MSE x 0.0011-0.0020, y 0.0052-0.0066, θ 0.020-0.030.
+# Randomised training episodes (`randomize`, gym_cnc/randomization.py): each training reset
+# draws the disturbance's phase, an amplitude scale in [0.5, 1.5] and a start offset of up to
+# (3 cm, 3 cm, 0.05 rad), the variation of the comparison's randomised scenarios, dev and test
+# alike (baselines/comparison/scenarios.py, EPISODE_RANDOMIZATION), instead of the id's one
+# fixed episode. Chosen on dev: the five seeds of each obstacle id, trained both ways with this
+# file otherwise unchanged (`python -m baselines.rl.sweep --algos ppo --envs
+# gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4`), kept dev
+# evaluations with no failure either way; median over the seeds of the kept evaluation's MSE
+# (x, y, θ):
+#   LemniscateObstacle-v0  fixed (0.0012, 0.0057, 0.024)  randomised (0.0012, 0.0057, 0.024)
+#   SquareObstacle-v0      fixed (0.062, 0.014, 0.068)    randomised (0.039, 0.0078, 0.072)
+# A tie on the lemniscate, better in x and y on the square: randomised for both. Randomised,
+# the kept evaluations were at 150 k, 100 k, 120 k, 150 k, 150 k (lemniscate, seeds 0-4) and
+# 130 k, 140 k, 150 k, 150 k, 150 k steps (square), 77-136 s per run. The fixed-episode runs
+# before them: lemniscate kept 100-140 k, MSE x 0.0011-0.0020, y 0.0052-0.0066, θ 0.020-0.030;
+# square kept 100-150 k, x 0.030-0.18, y 0.0087-0.042, θ 0.063-0.69.
 gym_cnc/LemniscateObstacle-v0:
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  env_kwargs: &randomised_obstacle_training
+    action_mode: velocity
+    terminate_on_collision: false
+    randomize:
+      disturbance_phase: true
+      disturbance_scale: [0.5, 1.5]
+      start_offset: [0.03, 0.03, 0.05]
 # SquareObstacle-v0 from scratch (seed 0, 150 k steps) avoids the dev obstacles but lags behind
 # the reference (best dev evaluation: MSE x 0.14 m², no failure). Warm-started from the same
 # seed's Square-v0 model instead (init_from, zero_unseen; seed 1), it tracked but collided in
 # every dev episode of every evaluation up to 120 k steps: it learnt to pass the training
 # obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
-# Retrained with this file once the env checked contact over the whole period (the five seeds,
-# 56-92 s each): kept dev evaluations at 150 k, 100 k, 150 k, 120 k and 120 k steps (seeds
-# 0-4), none failing, MSE x 0.030-0.18, y 0.0087-0.042, θ 0.063-0.69 (seed 3's θ; the others
-# 0.063-0.094).
 gym_cnc/SquareObstacle-v0:
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.
 gym_cnc/RandomTracking-v0:
