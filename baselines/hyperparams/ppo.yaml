@@ -25,6 +25,11 @@
 #   - RandomTracking-v0 ending the training episode on contact, or the collision weight 50
 #     instead of 10: the share of failed dev episodes over 25-250 k steps was 0-31 % and
 #     0-31 %, against 0-50 % for the shipped seed 0 over 25-400 k; neither is cleaner.
+#   - RandomTracking-v0 with the reward's proximity term on (reward_weights: {proximity: 1.0,
+#     proximity_scale: 0.1}: up to -1 per step within 10 cm of an obstacle, gym_cnc/rewards.py),
+#     five seeds, 400 k steps, under the whole-period contact check: 16.6 % of the dev episodes
+#     of all 80 evaluations failed (17.5 % from 200 k on), against 17.5 % (18.3 %) for the same
+#     five seeds without it. Every failure was a collision either way. Not cleaner.
 default:
   timesteps: 150000
   n_envs: 4
