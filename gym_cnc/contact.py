@@ -31,7 +31,9 @@ calls it with one row.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -86,18 +88,18 @@ def _speed_slack(
     params: dynamics.RobotParams,
     dt: float,
 ) -> Any:
-    """W: what the disturbance may add to |v| at any instant of the period [m/s] (:func:`reach`)."""
+    """W: what the disturbance may add to |v| at any instant of the period [m/s] (:func:`reach`);
+    a float, or an (N,) array for a :class:`~gym_cnc.dynamics.DisturbanceRows`."""
     if not disturbance.active:
         return 0.0
-    a1, a2 = disturbance.amplitude
+    amplitude: Any = disturbance.amplitude
+    a1, a2 = amplitude
     if disturbance.mode == "velocity":
-        return np.abs(a1)
-    return np.abs((a1 + a2) * params.linear_gain) * dt  # "torque": |∫ sin| <= s <= Ts
+        return abs(a1)
+    return abs((a1 + a2) * params.linear_gain) * dt  # "torque": |∫ sin| <= s <= Ts
 
 
-def _safe_interval(
-    gap: FloatArray, v0: FloatArray, a_v: FloatArray, accel: FloatArray, slack: Any, t: FloatArray
-) -> FloatArray:
+def _safe_interval(gap: Any, v0: Any, a_v: Any, slack: Any, t: Any, xp: ModuleType = np) -> Any:
     """The longest Δ in which a robot at time t with clearance ``gap`` cannot close it.
 
     Over [t, t + Δ] the speed is at most b + |v'| (s - t), with b = |v0 + v' t| + W (v is
@@ -106,12 +108,16 @@ def _safe_interval(
     Δ = 2 gap / (b + sqrt(b² + 2 |v'| gap)). Early in a period that ends fast that is far
     longer than gap / V with V :func:`reach`'s bound over the whole period; :func:`touched`
     steps by the longer of the two, both being safe. A robot that cannot move (b = v' = 0)
-    gets an infinite interval.
+    gets an infinite interval. Floats with ``xp=math``, arrays with ``xp=numpy``: the same
+    operations in the same order, so the two agree to the bit.
     """
-    b = np.abs(v0 + a_v * t) + slack
+    b = abs(v0 + a_v * t) + slack
+    if xp is math:
+        denominator = b + math.sqrt(b * b + 2.0 * abs(a_v) * gap)
+        return 2.0 * gap / denominator if denominator > 0.0 else math.inf
     # Rows already decided carry an infinite gap: inf / inf is NaN there, and unused.
     with np.errstate(divide="ignore", invalid="ignore"):
-        return 2.0 * gap / (b + np.sqrt(b * b + 2.0 * accel * gap))
+        return 2.0 * gap / (b + np.sqrt(b * b + 2.0 * np.abs(a_v) * gap))
 
 
 def _rows_of(
@@ -165,9 +171,7 @@ def touched(
     begin = t0[rows] if isinstance(t0, np.ndarray) else t0
     w = _rows_of(disturbance, rows)
     speed = bound[rows] / dt
-    v0 = state[3]
     a_v, _ = dynamics.accelerations(tau[0], tau[1], params)
-    accel = np.abs(a_v)
     slack = _speed_slack(w, params, dt)
     t = np.zeros(len(rows))
     g = gap(state[0], state[1], rows)
@@ -175,7 +179,7 @@ def touched(
     active = ~found
     while True:
         clear = np.maximum(g, tolerance)
-        step = np.maximum(clear / speed, _safe_interval(clear, v0, a_v, accel, slack, t))
+        step = np.maximum(clear / speed, _safe_interval(clear, state[3], a_v, slack, t))
         t = np.where(active, t + step, t)
         active &= t < dt
         if not active.any():
@@ -189,3 +193,49 @@ def touched(
         active &= ~new
     hit[rows] = found
     return hit
+
+
+def touched_one(
+    start: tuple[float, float, float, float, float],
+    torque: tuple[float, float],
+    t0: float,
+    params: dynamics.RobotParams,
+    disturbance: dynamics.Disturbance,
+    quadrature: dynamics.Quadrature,
+    end_gap: float,
+    gap: Callable[[float, float], float],
+    tolerance: float = CONTACT_TOLERANCE,
+) -> bool:
+    """:func:`touched` for one robot in plain floats: the single environment's hot path.
+
+    The same instants and the same arithmetic as a row of :func:`touched` (one array
+    implementation on a single row cost ten times a step of the single env), so the two agree
+    to the bit wherever ``math`` and numpy round alike (``tests/test_vector.py``).
+
+    Args:
+        start, torque, t0, params, disturbance, quadrature, tolerance: as for :func:`touched`,
+            as floats.
+        end_gap: the gap at the end of the period [m].
+        gap: gap(x, y), the footprint-to-nearest-obstacle gap at (x, y) [m].
+    """
+    if end_gap <= 0.0:
+        return True
+    dt = quadrature.dt
+    bound = reach(start[3], torque, params, disturbance, dt)
+    if not end_gap <= bound:
+        return False
+    speed = bound / dt
+    a_v, _ = dynamics.accelerations(torque[0], torque[1], params)
+    slack = _speed_slack(disturbance, params, dt)
+    t = 0.0
+    g = gap(start[0], start[1])
+    while not g <= 0.0:  # a NaN gap runs out of the period, as a row of touched() does
+        clear = max(g, tolerance)
+        t = t + max(clear / speed, _safe_interval(clear, start[3], a_v, slack, t, xp=math))
+        if not t < dt:
+            return False
+        x, y, _, _, _ = dynamics.step(
+            start, torque, t0, params, disturbance, quadrature, duration=t
+        )
+        g = gap(x, y)
+    return True

@@ -569,22 +569,19 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             return False
         obstacles, radius = self.task.obstacles, self._robot.footprint_radius
 
-        def gap(xs: FloatArray, ys: FloatArray, rows: Any) -> FloatArray:
-            return np.array(
-                [obstacles.clearance(a, b, radius) for a, b in zip(xs, ys, strict=True)]
-            )
+        def gap(x: float, y: float) -> float:
+            return obstacles.clearance(x, y, radius)
 
-        hit = contact.touched(
-            tuple(np.array([value]) for value in start),  # type: ignore[arg-type]
-            (np.array([self._torque[0]]), np.array([self._torque[1]])),
+        return contact.touched_one(
+            start,
+            self._torque,
             t0,
             self._robot,
             disturbance,
             self._quadrature,
-            np.array([clearance]),
+            clearance,
             gap,
         )
-        return bool(hit[0])
 
     def _clearance(self) -> float:
         if not len(self.task.obstacles):

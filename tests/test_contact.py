@@ -25,6 +25,10 @@ def wall_gap(x: np.ndarray, y: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return signed_distance_batch(np.stack([x, y], axis=1), WALL) - ROBOT.footprint_radius
 
 
+def scalar_wall_gap(x: float, y: float) -> float:
+    return float(wall_gap(np.array([x]), np.array([y]), np.arange(1))[0])
+
+
 def dense_gaps(start, torque, t0, disturbance, count=2000):
     """The gap at ``count`` instants of the period, for checking the advancement against."""
     times = np.linspace(0.0, DT, count)
@@ -121,6 +125,10 @@ def test_contact_agrees_with_a_dense_check(mode: str, torque_limit: float) -> No
             gaps[-1:],
             wall_gap,
         )[0]
+        one = contact.touched_one(
+            start, torque, 0.9, ROBOT, w, QUADRATURE, float(gaps[-1]), scalar_wall_gap
+        )
+        assert one == hit  # the single env's float path decides as the row does
         if gaps.min() > 0:
             assert not hit
         if gaps.min() <= -contact.CONTACT_TOLERANCE:
