@@ -58,15 +58,18 @@ default:
 # draws the disturbance's phase, an amplitude scale in [0.5, 1.5] and a start offset of up to
 # (3 cm, 3 cm, 0.05 rad), the variation of the comparison's randomised scenarios, dev and test
 # alike (baselines/comparison/scenarios.py, EPISODE_RANDOMIZATION), instead of the id's one
-# fixed episode. Chosen on dev: the five seeds of each obstacle id, trained both ways with this
-# file otherwise unchanged (`python -m baselines.rl.sweep --algos ppo --envs
-# gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4`), kept dev
-# evaluations with no failure either way; median over the seeds of the kept evaluation's MSE
-# (x, y, θ):
-#   LemniscateObstacle-v0  fixed (0.0012, 0.0057, 0.024)  randomised (0.0012, 0.0057, 0.024)
-#   SquareObstacle-v0      fixed (0.062, 0.014, 0.068)    randomised (0.039, 0.0078, 0.072)
-# A tie on the lemniscate, better in x and y on the square: randomised for both. Randomised,
-# the kept evaluations were at 150 k, 100 k, 120 k, 150 k, 150 k (lemniscate, seeds 0-4) and
+# fixed episode. Chosen on dev, by one rule for the three families: per family one recipe for
+# both obstacle ids, the one with the lower sum over the two ids of the median over seeds 0-4
+# of the kept dev evaluation's MSE x + y + θ (the sum the default-seed rule ranks). The five
+# seeds of each id, trained both ways with this file otherwise unchanged (`python -m
+# baselines.rl.sweep --algos ppo --envs gym_cnc/LemniscateObstacle-v0
+# gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4`), kept dev evaluations with no failure either
+# way; medians (x, y, θ; sum):
+#   LemniscateObstacle-v0: fixed (0.0012, 0.0057, 0.024; 0.032), randomised (0.0012, 0.0057,
+#   0.024; 0.031); SquareObstacle-v0: fixed (0.062, 0.014, 0.068; 0.16), randomised (0.039,
+#   0.0078, 0.072; 0.11).
+# A tie on the lemniscate, better in x and y on the square: randomised (sum of the two medians
+# 0.14 against 0.19). Randomised, the kept evaluations were at 150 k, 100 k, 120 k, 150 k, 150 k (lemniscate, seeds 0-4) and
 # 130 k, 140 k, 150 k, 150 k, 150 k steps (square), 77-136 s per run. The fixed-episode runs
 # before them: lemniscate kept 100-140 k, MSE x 0.0011-0.0020, y 0.0052-0.0066, θ 0.020-0.030;
 # square kept 100-150 k, x 0.030-0.18, y 0.0087-0.042, θ 0.063-0.69.

@@ -76,19 +76,34 @@ default:
 # not the 12 k runs continued: the same seed and settings gave other numbers on this machine).
 gym_cnc/Square-v0:
   timesteps: 40000
-# Retrained with this file once the env checked contact over the whole period (`python -m
-# baselines.rl.sweep --algos sac td3 --envs gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4
-# --ship`, 270-301 s per run): every seed kept a clean dev evaluation (38 k, 12 k, 32 k, 30 k
-# and 38 k steps) with MSE x 0.0014-0.010, y 0.0062-0.027, θ 0.026-0.074.
+# The obstacle ids train on randomised episodes, as ppo.yaml's (`randomize`: each training
+# reset draws the disturbance's phase, an amplitude scale in [0.5, 1.5] and a start offset of
+# up to (3 cm, 3 cm, 0.05 rad), the comparison's EPISODE_RANDOMIZATION), chosen on dev by the
+# rule of ppo.yaml: per family one recipe for both obstacle ids, the one with the lower sum over
+# the two ids of the median over seeds 0-4 of the kept dev evaluation's MSE x + y + θ (the sum
+# the default-seed rule ranks). `python -m baselines.rl.sweep --algos sac --envs
+# gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4` with this file
+# (430-580 s per run, the machine shared with other runs), against the fixed-episode runs
+# before it; every kept evaluation clean either way; medians (x, y, θ; sum):
+#   LemniscateObstacle-v0: fixed (0.0027, 0.012, 0.040; 0.052), randomised (0.0043, 0.013,
+#   0.033; 0.047); SquareObstacle-v0: fixed (0.012, 0.014, 0.12; 0.14), randomised (0.0073,
+#   0.0094, 0.081; 0.10).
+# Randomised: better on both (on the lemniscate in θ, at some cost in x and y). The fixed runs
+# (the whole-period contact check, 270-307 s per run) kept lemniscate evaluations at 12-38 k
+# steps, MSE x 0.0014-0.010, y 0.0062-0.027, θ 0.026-0.074, and square ones with MSE x
+# 0.0054-0.026 (seeds 0, 1, 2, 4) and 0.33 (seed 3).
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-# SquareObstacle-v0 retrained with this file once the env checked contact over the whole period
-# (with TD3's, see td3.yaml; 276-307 s per run): every seed kept a clean dev evaluation, MSE x
-# 0.0054-0.026 (seeds 0, 1, 2, 4) and 0.33 (seed 3).
+  env_kwargs: &randomised_obstacle_training
+    action_mode: velocity
+    terminate_on_collision: false
+    randomize:
+      disturbance_phase: true
+      disturbance_scale: [0.5, 1.5]
+      start_offset: [0.03, 0.03, 0.05]
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0 in velocity mode, as the paper ids. A new reference, start offset and
 # obstacles every episode, so the kept evaluation is the mean over every dev scenario of the

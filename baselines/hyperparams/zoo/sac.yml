@@ -38,7 +38,13 @@ gym_cnc/LemniscateObstacle-v0:
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  env_kwargs:
+    action_mode: velocity
+    terminate_on_collision: false
+    randomize:
+      disturbance_phase: true
+      disturbance_scale: [0.5, 1.5]
+      start_offset: [0.03, 0.03, 0.05]
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
@@ -78,7 +84,13 @@ gym_cnc/SquareObstacle-v0:
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  env_kwargs:
+    action_mode: velocity
+    terminate_on_collision: false
+    randomize:
+      disturbance_phase: true
+      disturbance_scale: [0.5, 1.5]
+      start_offset: [0.03, 0.03, 0.05]
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
