@@ -67,6 +67,15 @@ gym_cnc/Square-v0:
 # command of sac.yaml's section, 170-189 s per run): every seed kept a clean dev evaluation
 # (18 k, 40 k, 30 k, 32 k and 40 k steps) with MSE x 0.0042-0.069, y 0.0085-0.057, θ
 # 0.041-0.20 (seed 4 now tracks: θ 0.041 against its 10 k one's 0.44).
+# Randomised training episodes, which PPO and SAC train on for the obstacle ids (ppo.yaml),
+# checked for TD3 by the same rule on dev and not adopted: `python -m baselines.rl.sweep
+# --algos td3 --envs gym_cnc/LemniscateObstacle-v0 gym_cnc/SquareObstacle-v0 --seeds 0 1 2 3 4`
+# with `randomize` added to both ids' env_kwargs (190-340 s per run, the machine shared), median
+# over the seeds of the kept dev evaluation's MSE (x, y, θ; sum): LemniscateObstacle-v0 fixed
+# (0.018, 0.014, 0.10; 0.13), randomised (0.043, 0.046, 1.08; 1.11): heading errors near π,
+# tracking backwards; SquareObstacle-v0 fixed (0.40, 0.45, 0.39; 1.36), randomised (0.24, 0.47,
+# 0.38; 1.22), seeds 2-4 off the path either way and seeds 2 and 4 failing dev episodes. Sum of
+# the two medians 2.33 against the fixed episodes' 1.49: fixed.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
