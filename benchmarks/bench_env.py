@@ -15,7 +15,9 @@ Prints three tables:
     length under that law;
 (c) a few other ids at 1024 robots, under the same law;
 
-then a short cProfile of the 4096-robot vector env under the law: where its time goes.
+then a short cProfile of the 4096-robot vector env under the law: where its time goes, and the
+time its numpy transcendental functions take (sin, cos, exp, ...: one float64 evaluation costs
+more than ten additions on a CPU without AVX-512), which alone caps its robot-steps/s.
 
 Each number is the best of ``repeats`` timed runs (``time.perf_counter``) of at least
 ``duration`` seconds. The single envs step with a fixed pre-generated array of uniform random
@@ -285,6 +287,51 @@ def profile_vector(env_id: str, n: int, seed: int, steps: int, top: int = 12) ->
     return {"ms_per_step": 1e3 * total / steps, "functions": functions[:top], "by_file": ranked}
 
 
+TRANSCENDENTAL = ("cos", "sin", "exp", "hypot", "sqrt", "arctan2")
+
+
+def transcendental_share(env_id: str, n: int, seed: int, steps: int) -> dict[str, Any]:
+    """Time in numpy's transcendental functions (:data:`TRANSCENDENTAL`) per vector step.
+
+    Runs ``steps`` steps under the tracking law with each of those numpy functions wrapped
+    by a timer, then restores them. On a CPU without AVX-512 numpy evaluates float64 sin and
+    cos element by element, so their count per robot-step bounds the robot-steps per second
+    however fast the rest of the step is: ``cap`` = robots / (their time per step).
+    """
+    run, envs = tracking_vector_runner(env_id, n, seed)
+    run(5)
+    spent = {"seconds": 0.0, "calls": 0, "elements": 0}
+    originals = {name: getattr(np, name) for name in TRANSCENDENTAL}
+
+    def timed(function: Callable[..., Any]) -> Callable[..., Any]:
+        def call(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            out = function(*args, **kwargs)
+            spent["seconds"] += time.perf_counter() - start
+            spent["calls"] += 1
+            spent["elements"] += int(np.size(out))
+            return out
+
+        return call
+
+    try:
+        for name, function in originals.items():
+            setattr(np, name, timed(function))
+        _, seconds = run(steps)
+    finally:
+        for name, function in originals.items():
+            setattr(np, name, function)
+        envs.close()
+    per_step = spent["seconds"] / steps
+    return {
+        "calls_per_step": spent["calls"] / steps,
+        "per_robot_step": spent["elements"] / (steps * n),
+        "ms_per_step": 1e3 * per_step,
+        "share": spent["seconds"] / seconds,
+        "cap_robot_steps_per_s": n / per_step if per_step > 0 else math.inf,
+    }
+
+
 def main(args: Args) -> dict[str, Any]:
     results: dict[str, Any] = {
         "python": sys.version.split()[0],
@@ -408,6 +455,14 @@ def main(args: Args) -> dict[str, Any]:
             )
         shares = ", ".join(f"{name} {share:.0%}" for name, share in prof["by_file"].items())
         print(f"own time by file: {shares}\n")
+        trig = transcendental_share(OUR_ID, 4096, args.seed, steps)
+        results["transcendental_4096"] = trig
+        print(
+            f"numpy {'/'.join(TRANSCENDENTAL)} at 4096 robots: {trig['per_robot_step']:.1f} "
+            f"evaluations per robot-step in {trig['calls_per_step']:.0f} calls, "
+            f"{trig['ms_per_step']:.2f} ms per step ({trig['share']:.0%} of it): alone they "
+            f"cap the env at {trig['cap_robot_steps_per_s'] / 1e6:.2f} M robot-steps/s\n"
+        )
 
     results["load_average_end"] = os.getloadavg()[0]
     print(f"load average at the end: {results['load_average_end']:.2f}")
