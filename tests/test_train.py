@@ -292,8 +292,20 @@ def test_env_kwargs_reach_the_training_copies_only(tmp_path: Path) -> None:
     venv = make_vec_env("gym_cnc/SquareObstacle-v0", 2, 0, True, settings["env_kwargs"])
     assert [e.unwrapped.terminate_on_collision for e in venv.venv.envs] == [False, False]
     # The shipped settings: an id's env_kwargs replace the default's (they are not merged).
-    shipped = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")
+    shipped = load_hyperparams("td3", "gym_cnc/SquareObstacle-v0")
     assert shipped["env_kwargs"] == {"action_mode": "velocity", "terminate_on_collision": False}
+    # SAC's obstacle ids train on randomised episodes; the training copies draw them.
+    sac = load_hyperparams("sac", "gym_cnc/SquareObstacle-v0")["env_kwargs"]
+    assert sac["randomize"] == {
+        "disturbance_phase": True,
+        "disturbance_scale": [0.5, 1.5],
+        "start_offset": [0.03, 0.03, 0.05],
+    }
+    venv = make_vec_env("gym_cnc/SquareObstacle-v0", 2, 0, True, sac)
+    venv.reset()
+    starts = [e.unwrapped.scenario.initial_pose for e in venv.venv.envs]
+    assert all(e.unwrapped.randomization.active for e in venv.venv.envs)
+    assert starts[0] != starts[1]  # each copy drew its own start offset
     assert load_hyperparams("sac", "gym_cnc/Square-v0")["env_kwargs"] == {"action_mode": "velocity"}
     td3 = load_hyperparams("td3", "gym_cnc/Square-v0")
     assert td3["env_kwargs"] == {"action_mode": "velocity"}
