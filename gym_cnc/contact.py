@@ -24,8 +24,9 @@ first instant with g <= 0. A touch shallower than ``tolerance`` (:data:`CONTACT_
 (the robot was never closer than that gap minus V Ts > 0), so the check costs nothing away
 from obstacles.
 
-One implementation on numpy arrays of rows serves both environments: the single environment
-calls it with one row.
+:func:`touched` works on numpy arrays of rows (the vector environment); :func:`touched_one` is
+the same advancement in plain floats for the single environment, with the same instants and
+arithmetic, so that the two decide alike (one-element arrays made it ten times slower).
 """
 
 from __future__ import annotations
@@ -210,7 +211,9 @@ def touched_one(
 
     The same instants and the same arithmetic as a row of :func:`touched` (one array
     implementation on a single row cost ten times a step of the single env), so the two agree
-    to the bit wherever ``math`` and numpy round alike (``tests/test_vector.py``).
+    to the bit wherever ``math`` and numpy round alike (``tests/test_contact.py``,
+    ``tests/test_vector.py``). It does its own early outs: a touch at the end sample, and an
+    end gap beyond the period's reach.
 
     Args:
         start, torque, t0, params, disturbance, quadrature, tolerance: as for :func:`touched`,

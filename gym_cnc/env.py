@@ -145,11 +145,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     collision, proximity), each reported in ``info`` as ``reward_<name>``::
 
         r = exp(-d / 0.2) + 0.25 exp(-|e_theta| / 0.5) - 0.05 |u|²/2 - 0.05 |Δu|²/8 - 10 [collided]
-            - w_q max(0, 1 - c / s_q)²
+            - w_q min(1, max(0, 1 - c / s_q))²
 
     with u = (tau_L, tau_R) / torque_limit the applied torque (in torque mode the clipped action),
     so the reward is the same function of the physics in every action mode, and c the clearance
-    [m]. The proximity term (clipped at contact: in [-w_q, 0]) is off by default (w_q = 0);
+    [m]. The proximity term (in [-w_q, 0]) is off by default (w_q = 0);
     ``reward_weights`` sets w_q and s_q (default 0.1 m).
 
     ## Starting state
@@ -561,12 +561,6 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> bool:
         """Whether the footprint touched an obstacle during the period that just ended
         (``gym_cnc.contact``), not only at its end sample."""
-        if clearance <= 0.0:
-            return True
-        dt = self.scenario.control_dt
-        disturbance = self.scenario.disturbance
-        if clearance > contact.reach(start[3], self._torque, self._robot, disturbance, dt):
-            return False
         obstacles, radius = self.task.obstacles, self._robot.footprint_radius
 
         def gap(x: float, y: float) -> float:
@@ -577,7 +571,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             self._torque,
             t0,
             self._robot,
-            disturbance,
+            self.scenario.disturbance,
             self._quadrature,
             clearance,
             gap,

@@ -8,7 +8,7 @@ The reward of one control step is the sum of six terms, each reported in ``info`
     effort     = -w_e · (u_L² + u_R²) / 2              u: applied torque / limit, in [-1, 1]
     smoothness = -w_s · ((Δu_L)² + (Δu_R)²) / 8        Δu: change of u since last step
     collision  = -w_c · [the footprint touches an obstacle]
-    proximity  = -w_q · max(0, 1 - c / s_q)²          c: clearance at the sample [m]
+    proximity  = -w_q · min(1, max(0, 1 - c / s_q))²  c: clearance at the sample [m]
 
 The two tracking terms are positive and bounded, so an agent never gains by ending an episode
 early (leaving the arena or crashing forfeits every later step's reward). Their exponential shape
