@@ -131,6 +131,7 @@ COMMANDS = [
     ("benchmarks.bench_train", "Args"),
     ("benchmarks.bench_env", "Options"),
     ("baselines.mpc.tune", "Args"),
+    ("baselines.mpc.dominance", "Args"),
 ]
 
 

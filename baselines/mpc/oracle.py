@@ -13,10 +13,10 @@ well as the task, and solves for the whole episode at once, with IPOPT through C
                 p_k inside the arena                          for k = 1 … K
 
 with K the episode's steps and s_0 the true initial state: the sum of eq. 41's three MSE
-components, with the same wrap. ``step`` is the environment's own integrator
-(``baselines.mpc.model.period_step``), so the torques replay through the environment to rounding
-error, and ``predict`` returns them one step at a time, open loop. ε (1e-6) only makes the
-optimum unique where the cost is flat.
+components, with the same wrap (``OracleOptions.weights`` can weigh them otherwise). ``step`` is
+the environment's own integrator (``baselines.mpc.model.period_step``), so the torques replay
+through the environment to rounding error, and ``predict`` returns them one step at a time,
+open loop. ε (1e-6) only makes the optimum unique where the cost is flat.
 
 Multiple shooting: the states s_1 … s_K are unknowns too, tied by the dynamics as equality
 constraints, which keeps a 100-step horizon well conditioned. The problem is not convex (each
@@ -78,6 +78,10 @@ class OracleOptions:
         sharpness: β of the smooth face distance [1/m] (``baselines.mpc.model``), > 0.
         regularisation: ε on the squared normalised torques, >= 0.
         max_iter: IPOPT's iteration limit, >= 1.
+        weights: (w_x, w_y, w_θ), the weights of eq. 41's three MSE components in the
+            objective, each >= 0 and not all 0. The default (1, 1, 1) is their sum, the floor
+            the comparison shows; other weights give the floor of another trade-off, e.g.
+            (1, 1, 0.01) nearly position alone (``python -m baselines.mpc.dominance``).
         starts: the initial guesses IPOPT solves from, a non-empty subset of :data:`SIDES`:
             ``"reference"`` (the reference itself), ``"left"`` and ``"right"`` (the reference
             with the samples near an obstacle moved beside it, on that side of its direction
@@ -91,8 +95,20 @@ class OracleOptions:
     sharpness: float = 200.0
     regularisation: float = 1e-6
     max_iter: int = 1000
+    weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
+        given = self.weights
+        if not isinstance(given, (tuple, list)) or len(given) != 3:
+            raise ValueError(
+                f"OracleOptions.weights must be three numbers (w_x, w_y, w_θ), got {given!r}"
+            )
+        weights = tuple(
+            model.option_number("OracleOptions", f"weights[{i}]", w) for i, w in enumerate(given)
+        )
+        if not any(weights):
+            raise ValueError(f"OracleOptions.weights must not all be 0, got {self.weights!r}")
+        object.__setattr__(self, "weights", weights)
         for name, strict in (("margin", False), ("sharpness", True), ("regularisation", False)):
             value = model.option_number("OracleOptions", name, getattr(self, name), strict=strict)
             object.__setattr__(self, name, value)
@@ -162,7 +178,8 @@ class OraclePolicy(_TaskPolicy):
 
     Attributes:
         status: IPOPT's return status for the current episode.
-        objective: the optimised sum of the three MSE components (ε's term left out).
+        objective: the optimised sum of the three MSE components, weighted by
+            ``options.weights`` (ε's term left out).
         solve_time_s: wall time of the episode's optimisation [s].
     """
 
@@ -204,7 +221,8 @@ class OraclePolicy(_TaskPolicy):
         """The solver for every episode with this scenario's structure (see :func:`_key`).
 
         Parameters: the initial pose (3), the reference poses of samples 1 … K (3 K), the
-        disturbance's amplitude (2) and phase (1), and the squared error of sample 0 (1).
+        disturbance's amplitude (2) and phase (1), and the weighted squared error of sample 0
+        (1).
         """
         opt = self.options
         steps = scenario.reference.num_samples - 1
@@ -230,6 +248,7 @@ class OraclePolicy(_TaskPolicy):
         h = dt / opt.contact_checks
         slack = model.speed_slack(disturbance, robot, h)
         cost: Any = p[6 + 3 * steps]
+        w_x, w_y, w_theta = opt.weights
         defects, clearances = [], []
         for k in range(steps):
             torque = (limit * u[k, 0], limit * u[k, 1])
@@ -242,8 +261,8 @@ class OraclePolicy(_TaskPolicy):
             state = (s[k, 0], s[k, 1], s[k, 2], s[k, 3], s[k, 4])
             points.append((state[0], state[1], state[3]))
             xr, yr, thr = p[3 + 3 * k], p[4 + 3 * k], p[5 + 3 * k]
-            cost += (state[0] - xr) ** 2 + (state[1] - yr) ** 2
-            cost += model.heading_error(state[2], thr) ** 2
+            cost += w_x * (state[0] - xr) ** 2 + w_y * (state[1] - yr) ** 2
+            cost += w_theta * model.heading_error(state[2], thr) ** 2
             for planes in halfplanes:
                 clearances += model.swept_clearances(
                     points, planes, opt.sharpness, robot.footprint_radius, opt.margin, h, slack
@@ -280,7 +299,12 @@ class OraclePolicy(_TaskPolicy):
         err0[2] = wrap_angle(err0[2])  # only its square is used: -pi or +pi alike
         poses = np.stack([ref.x[1:], ref.y[1:], ref.theta[1:]], axis=1).ravel()
         params = np.concatenate(
-            [scenario.initial_pose, poses, d.amplitude, [d.phase, float(np.sum(err0**2))]]
+            [
+                scenario.initial_pose,
+                poses,
+                d.amplitude,
+                [d.phase, float(np.dot(self.options.weights, err0**2))],
+            ]
         )
         # Bounds: actions in [-1, 1]; positions in the arena; heading and velocities free.
         ax0, ax1, ay0, ay1 = self.task.arena

@@ -94,6 +94,11 @@ def test_nmpc_options_name_the_bad_field(field: str, value: Any) -> None:
         ("starts", ("up",)),
         ("starts", ("left", "left")),
         ("starts", "left"),
+        ("weights", (1.0, 1.0)),
+        ("weights", (0.0, 0.0, 0.0)),
+        ("weights", (1.0, -1.0, 1.0)),
+        ("weights", (1.0, float("nan"), 1.0)),
+        ("weights", "111"),
     ],
 )
 def test_oracle_options_name_the_bad_field(field: str, value: Any) -> None:
@@ -427,6 +432,28 @@ def test_oracle_replays_its_optimum_and_is_a_floor(env_id: str) -> None:
     for name in ("nmpc", "cognitive", "backstepping"):
         other = metrics(rollout(env, make_policy(name, env), seed=3))
         assert _mse_sum(oracle) <= _mse_sum(other), name
+
+
+def test_the_weighted_oracle_minimises_its_own_weighting() -> None:
+    """With (1, 1, 0.01) the oracle trades heading for position: each optimum is the better one
+    under its own weights, and the replayed MSEs give the objective it reports."""
+    weights = np.array([1.0, 1.0, 0.01])
+    env = gym.make("gym_cnc/Square-v0")
+    summed = OraclePolicy(env)
+    plain = metrics(rollout(env, summed, seed=0))
+    weighted = OraclePolicy(env, OracleOptions(weights=(1.0, 1.0, 0.01)))
+    tilted = metrics(rollout(env, weighted, seed=0))
+    assert summed.solved and weighted.solved
+    assert OracleOptions().weights == (1.0, 1.0, 1.0)
+
+    def mse(m: dict[str, float]) -> np.ndarray:
+        return np.array([m["mse_x"], m["mse_y"], m["mse_theta"]])
+
+    assert weights @ mse(tilted) == pytest.approx(weighted.objective, rel=1e-6)
+    assert weights @ mse(tilted) <= weights @ mse(plain)
+    assert mse(plain).sum() <= mse(tilted).sum()
+    assert mse(tilted)[:2].sum() < mse(plain)[:2].sum()
+    assert mse(tilted)[2] > mse(plain)[2]
 
 
 class _Replay:
