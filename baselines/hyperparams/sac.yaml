@@ -18,9 +18,9 @@
 #   budget; a larger step is our choice, not a measured optimum.
 # - gamma 0.98: a ~50-step (25 s) horizon, as for PPO.
 # - learning_starts 2000: uniform-random commands to fill the buffer first.
-# - keep: best on the dev scenarios derived from the id (2 episodes each), evaluated every
-#   2 k steps: an evaluation with a collision or an early end ranks below any clean one, then
-#   the MSE sum.
+# - keep: best on the dev scenarios derived from the id (2 episodes each; 10 on the obstacle
+#   ids, below), evaluated every 2 k steps: an evaluation with a collision or an early end
+#   ranks below any clean one, then the MSE sum.
 default:
   timesteps: 12000
   n_envs: 1
@@ -92,8 +92,22 @@ gym_cnc/Square-v0:
 # (the whole-period contact check, 270-307 s per run) kept lemniscate evaluations at 12-38 k
 # steps, MSE x 0.0014-0.010, y 0.0062-0.027, θ 0.026-0.074, and square ones with MSE x
 # 0.0054-0.026 (seeds 0, 1, 2, 4) and 0.33 (seed 3).
+# eval_episodes 10 on both obstacle ids (was 2): the kept evaluation is chosen on all 10
+# episodes per dev scenario that the comparison scores dev on, not on the first 2. With 2, the
+# kept models failed 20 of the comparison's 350 dev episodes on the two ids (results/
+# episodes.csv; 19 on the square's four dev scenarios), though every kept evaluation had been
+# clean. Rule, on dev, as the kept-evaluation rule ranks: failed episodes first, then the
+# median over seeds of the MSE sum. `python -m baselines.rl.sweep --algos sac --envs
+# gym_cnc/SquareObstacle-v0 gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4` with this file
+# (355-520 s per run), each kept model then scored on the comparison's 10 episodes of every dev
+# scenario of its id, against the models kept with 2 (failed episodes; median MSE x + y + θ):
+#   SquareObstacle-v0: 5 of 200 against 19 (0.139 against 0.119); all 5 (against 9) on
+#   dev-square-obstacle-torque-disturbed, which neither selection evaluates on.
+#   LemniscateObstacle-v0: 0 of 150 against 1 (0.070 both).
+# Five of the ten runs kept the same evaluation either way. Fewer failures: 10 episodes.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
+  eval_episodes: 10
   env_kwargs: &randomised_obstacle_training
     action_mode: velocity
     terminate_on_collision: false
@@ -103,6 +117,7 @@ gym_cnc/LemniscateObstacle-v0:
       start_offset: [0.03, 0.03, 0.05]
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
+  eval_episodes: 10
   env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0 in velocity mode, as the paper ids. A new reference, start offset and
