@@ -76,8 +76,20 @@ gym_cnc/Square-v0:
 # tracking backwards; SquareObstacle-v0 fixed (0.40, 0.45, 0.39; 1.36), randomised (0.24, 0.47,
 # 0.38; 1.22), seeds 2-4 off the path either way and seeds 2 and 4 failing dev episodes. Sum of
 # the two medians 2.33 against the fixed episodes' 1.49: fixed.
+# eval_episodes 10 on both obstacle ids (was 2), as sac.yaml and by its rule (failed dev
+# episodes first, then the median MSE sum): `python -m baselines.rl.sweep --algos td3 --envs
+# gym_cnc/SquareObstacle-v0 gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4` with this file
+# (211-298 s per run; the same training, its returns equal to the bit), each kept model scored
+# on the comparison's 10 episodes of every dev scenario of its id, against those kept on 2
+# (failed episodes; median MSE x + y + θ):
+#   SquareObstacle-v0: 36 of 200 against 41 (2.21 against 1.32): seed 1 now keeps a clean
+#   evaluation that does not track (θ 3.5; the one kept on 2 failed 5 of 40), seeds 2 and 4
+#   the same failing ones as before (27 and 8 of 40): no evaluation of theirs is clean.
+#   LemniscateObstacle-v0: 2 of 150 against 9 (0.27 against 0.15).
+# Fewer failures: 10 episodes, at the cost of tracking; the rule ranks failures first.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 40000
+  eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 # SquareObstacle-v0 retrained with this file once the env checked contact over the whole
 # period (`python -m baselines.rl.sweep --algos td3 sac --envs gym_cnc/SquareObstacle-v0
@@ -86,6 +98,7 @@ gym_cnc/LemniscateObstacle-v0:
 # episodes).
 gym_cnc/SquareObstacle-v0:
   timesteps: 40000
+  eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
 # RandomTracking-v0 in velocity mode, as sac.yaml's section (100 k steps, evaluated every 5 k

@@ -34,7 +34,7 @@ gym_cnc/Lemniscate-v0:
 gym_cnc/LemniscateObstacle-v0:
   # left out: keep: "best"
   # left out: eval_freq: 2000
-  # left out: eval_episodes: 2
+  # left out: eval_episodes: 10
   # left out: checkpoint_freq: 4000
   n_timesteps: 40000
   policy: MlpPolicy
@@ -78,7 +78,7 @@ gym_cnc/Square-v0:
 gym_cnc/SquareObstacle-v0:
   # left out: keep: "best"
   # left out: eval_freq: 2000
-  # left out: eval_episodes: 2
+  # left out: eval_episodes: 10
   # left out: checkpoint_freq: 4000
   n_timesteps: 40000
   policy: MlpPolicy
