@@ -30,16 +30,15 @@ import dataclasses
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from baselines import files
 from baselines.comparison.scenarios import SCENARIOS, select_scenarios
 from baselines.mpc.nmpc import SUCCESS
 from baselines.mpc.oracle import OracleOptions, OraclePolicy
+from baselines.mpc.tune import map_episodes, markers
 from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 
@@ -175,24 +174,12 @@ def main(args: Args) -> list[dict[str, object]]:
     against = {
         name: reference_means(args.results, args.against, name, seeds[name]) for name in names
     }
-    begin, end = f"<!-- {DOC_BLOCK}:begin -->", f"<!-- {DOC_BLOCK}:end -->"
+    begin, end = markers(DOC_BLOCK)
     if args.doc is not None:
         files.marked_block(args.doc, begin, end)  # fail before the solves, not after
     jobs = [(w, name, seed) for name in names for w in weights for seed in seeds[name]]
-    workers = args.workers or os.cpu_count() or 1
     start = time.perf_counter()
-    bar = tqdm(total=len(jobs), desc="weighted oracle", disable=not args.progress, file=sys.stderr)
-    results = []
-    if workers == 1:
-        for job in jobs:
-            results.append(run_episode(job))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            for result in pool.map(run_episode, jobs):
-                results.append(result)
-                bar.update()
-    bar.close()
+    results = map_episodes(run_episode, jobs, args.workers, "weighted oracle", args.progress)
     rows: list[dict[str, object]] = []
     for name in names:
         for w in weights:

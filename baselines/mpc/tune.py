@@ -35,10 +35,10 @@ import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from tqdm import tqdm
 
@@ -52,6 +52,8 @@ from gym_cnc.evaluation import metrics, rollout
 DEFAULT_OUT = "baselines/mpc/data/tuning.json"
 DEFAULT_DOC = "docs/references.md"
 DOC_BLOCK = "nmpc-tune"
+J = TypeVar("J")
+R = TypeVar("R")
 
 
 def markers(block: str) -> tuple[str, str]:
@@ -135,6 +137,30 @@ def candidates(args: Args) -> list[NMPCOptions]:
     return [NMPCOptions(**dict(zip(TUNED, c, strict=True))) for c in itertools.product(*values)]
 
 
+def map_episodes(
+    function: Callable[[J], R],
+    jobs: Sequence[J],
+    workers: int | None,
+    desc: str,
+    progress: bool,
+) -> list[R]:
+    """``function`` of each job, in order, over ``workers`` processes (None: one per CPU;
+    1: in this process), with a progress bar (``function`` must be module level)."""
+    workers = workers or os.cpu_count() or 1
+    results: list[R] = []
+    with tqdm(total=len(jobs), desc=desc, disable=not progress, file=sys.stderr) as bar:
+        if workers == 1:
+            for job in jobs:
+                results.append(function(job))
+                bar.update()
+        else:
+            with ProcessPoolExecutor(workers) as pool:
+                for result in pool.map(function, jobs):
+                    results.append(result)
+                    bar.update()
+    return results
+
+
 def run_episode(job: tuple[NMPCOptions, str, int]) -> dict[str, Any]:
     """One episode of one candidate; the metrics kept, the fallbacks and the compute times."""
     options, scenario, seed = job
@@ -207,21 +233,8 @@ def main(args: Args) -> dict[str, Any]:
         files.marked_block(doc, begin, end)  # fail before the episodes, not after
     grid = candidates(args)
     jobs = [(c, name, seed) for c in grid for name, ss in seeds.items() for seed in ss]
-    workers = args.workers or os.cpu_count() or 1
     start = time.perf_counter()
-    bar = tqdm(total=len(jobs), desc="nmpc tuning", disable=not args.progress, file=sys.stderr)
-    if workers == 1:
-        results = []
-        for job in jobs:
-            results.append(run_episode(job))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(workers) as pool:
-            results = []
-            for result in pool.map(run_episode, jobs):
-                results.append(result)
-                bar.update()
-    bar.close()
+    results = map_episodes(run_episode, jobs, args.workers, "nmpc tuning", args.progress)
     records = []
     for index, options in enumerate(grid):
         mine = [(job[1], e) for job, e in zip(jobs, results, strict=True) if job[0] is options]
