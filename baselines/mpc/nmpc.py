@@ -170,7 +170,7 @@ class NMPCOptions:
     horizon: int = 6
     position_weight: float = 1.0
     heading_weight: float = 0.03
-    velocity_weight: float = 0.03
+    velocity_weight: float = 0.003
     effort_weight: float = 1e-3
     smoothness_weight: float = 1e-3
     inflation: float = 0.01

@@ -96,7 +96,7 @@ class Args:
     """horizons N to try [control periods]"""
     heading_weight: tuple[float, ...] = (0.03, 0.1)
     """heading weights w_θ to try"""
-    velocity_weight: tuple[float, ...] = (0.03, 0.1)
+    velocity_weight: tuple[float, ...] = (0.001, 0.003, 0.01, 0.03)
     """velocity weights w_v to try"""
     inflation: tuple[float, ...] = (0.01, 0.02)
     """obstacle inflations to try [m]"""

@@ -149,9 +149,12 @@ def test_soft_obstacle_constraints_back_out_where_the_hard_ones_have_no_solution
 def test_soft_obstacle_constraints_soften_the_margin_not_the_footprint() -> None:
     # On this episode (a robot 20 % lighter than the nominal) a detour start at step 3 once
     # converged, with unbounded slacks, to a plan 0.33 m deep through the obstacle, and the
-    # robot hit it at step 4. The slack is now at most the inflation.
+    # robot hit it at step 4. The slack is now at most the inflation. Pinned to w_v 0.03, the
+    # default the bound was added under: with the dev-chosen 0.003 the robot, lighter than the
+    # model, runs away within the first steps on this test scenario whatever the slack
+    # (docs/references.md).
     env = SCENARIOS["lemniscate-obstacle-light"].make_env()
-    policy = NMPCPolicy(env)
+    policy = NMPCPolicy(env, NMPCOptions(velocity_weight=0.03))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         m = metrics(rollout(env, policy, seed=1001))
@@ -162,8 +165,9 @@ def test_soft_obstacle_constraints_solve_the_hard_problem_where_it_has_a_solutio
     # An exact penalty above the constraints' multipliers changes nothing while the hard
     # problem is feasible, up to IPOPT's tolerance.
     # Pinned to an episode whose hard problem has a solution at every step (tracking the
-    # environment's reference, 2 cm margin): with the defaults, the margin is entered once.
-    pinned = {"reference": "task", "inflation": 0.02}
+    # environment's reference, 2 cm margin, w_v 0.03): with the defaults, the margin is
+    # entered once, and with w_v 0.003 alone the two runs differ by 3 % in MSE x.
+    pinned = {"reference": "task", "inflation": 0.02, "velocity_weight": 0.03}
     soft, policy = _run("nmpc", "gym_cnc/SquareObstacle-v0", **pinned)
     hard, _ = _run("nmpc", "gym_cnc/SquareObstacle-v0", violation_weight=None, **pinned)
     assert policy.softened == 0 and _completed(soft) and _completed(hard)
