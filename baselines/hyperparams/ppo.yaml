@@ -73,22 +73,21 @@ default:
 # 130 k, 140 k, 150 k, 150 k, 150 k steps (square), 77-136 s per run. The fixed-episode runs
 # before them: lemniscate kept 100-140 k, MSE x 0.0011-0.0020, y 0.0052-0.0066, θ 0.020-0.030;
 # square kept 100-150 k, x 0.030-0.18, y 0.0087-0.042, θ 0.063-0.69.
-# 400 k steps on both obstacle ids (was 150 k, the default's), by the same rule: at 150 k most
-# seeds kept their last evaluation and seed 0's dev return was still rising. `python -m
-# baselines.rl.sweep --algos ppo --envs gym_cnc/SquareObstacle-v0 gym_cnc/LemniscateObstacle-v0
-# --seeds 0 1 2 3 4` with this file (117-131 s per run, the machine shared) kept dev evaluations
-# with no failure at 260 k, 340 k, 290 k, 290 k, 190 k (square, seeds 0-4) and 160 k, 200 k,
-# 120 k, 210 k, 230 k steps (lemniscate); median over the seeds of the kept MSE x + y + θ:
-#   SquareObstacle-v0: 0.041 against 0.109 at 150 k (medians x 0.0020 against 0.039, y 0.0036
-#   against 0.0078, θ 0.036 against 0.072);
-#   LemniscateObstacle-v0: 0.028 against 0.031 (x 0.0010, y 0.0046, θ 0.023 against 0.0012,
-#   0.0057, 0.024).
-# Sum of the two medians 0.069 against 0.140: 400 k. Each kept model also scored on the
+# 400 k steps on both obstacle ids (instead of the default's 150 k) were tried and not adopted.
+# At 150 k most seeds kept their last evaluation and seed 0's dev return was still rising.
+# `python -m baselines.rl.sweep --algos ppo --envs gym_cnc/SquareObstacle-v0
+# gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4` with `timesteps: 400000` on both ids (117-131
+# s per run, the machine shared) kept dev evaluations with no failure at 260 k, 340 k, 290 k,
+# 290 k, 190 k (square, seeds 0-4) and 160 k, 200 k, 120 k, 210 k, 230 k steps (lemniscate);
+# median over the seeds of the kept MSE x + y + θ: square 0.041 against 0.109 at 150 k,
+# lemniscate 0.028 against 0.031 (sum 0.069 against 0.140). But each kept model scored on the
 # comparison's 10 episodes of every dev scenario of its id (`python -m baselines.evaluate
-# --policy ppo --scenario S --episodes 10 --seed 100 --model RUN_DIR`): failed episodes 3 of
-# 150 (square: seed 2 one, seed 3 two) and 0 of 150 (lemniscate), against 4 and 1 at 150 k.
+# --policy ppo --scenario S --episodes 10 --seed 100 --model RUN_DIR`), as sac.yaml's and
+# td3.yaml's recipes were, failed more episodes: 16 of 350 against 12 (square 16 of 200
+# against 11, 13 of them on dev-square-obstacle-torque-disturbed against 7; lemniscate 0 of
+# 150 against 1). Failed episodes rank first: 150 k stays. (The kept evaluations above see
+# only the three dev scenarios the RL runs are evaluated on, not the torque-disturbed one.)
 gym_cnc/LemniscateObstacle-v0:
-  timesteps: 400000
   env_kwargs: &randomised_obstacle_training
     action_mode: velocity
     terminate_on_collision: false
@@ -102,7 +101,6 @@ gym_cnc/LemniscateObstacle-v0:
 # every dev episode of every evaluation up to 120 k steps: it learnt to pass the training
 # obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
 gym_cnc/SquareObstacle-v0:
-  timesteps: 400000
   env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.

@@ -34,7 +34,7 @@ gym_cnc/LemniscateObstacle-v0:
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000
-  n_timesteps: 400000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
@@ -80,7 +80,7 @@ gym_cnc/SquareObstacle-v0:
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000
-  n_timesteps: 400000
+  n_timesteps: 150000
   policy: MlpPolicy
   n_envs: 4
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
