@@ -87,8 +87,20 @@ gym_cnc/Square-v0:
 #   the same failing ones as before (27 and 8 of 40): no evaluation of theirs is clean.
 #   LemniscateObstacle-v0: 2 of 150 against 9 (0.27 against 0.15).
 # Fewer failures: 10 episodes, at the cost of tracking; the rule ranks failures first.
+# 80 k steps on both obstacle ids (was 40 k): at 40 k seeds 1, 3 and 4 of the square kept
+# evaluations off the path and the dev returns of seeds 0 and 1 were still rising. The same
+# sweep command with this file (236-587 s per run, the machine shared; the first 40 k steps
+# are the 40 k run's), each kept model scored on the comparison's 10 episodes of every dev
+# scenario of its id as above (failed episodes; median over the seeds of the mean MSE x + y + θ
+# of the completed ones):
+#   SquareObstacle-v0: 37 of 200 against 36 (0.15 against 2.36): seeds 1 and 3 now keep
+#   evaluations that track (54 k and 80 k steps, MSE x + y + θ 0.15 and 0.059 against 4.5 and
+#   1.3), seed 1 failing 1 episode; seeds 0, 2 and 4 keep the same evaluations as at 40 k
+#   (seeds 2 and 4 failing 27 and 8 of 40: no later evaluation of theirs is clean).
+#   LemniscateObstacle-v0: 0 of 150 against 2 (0.11 against 0.27).
+# 37 of 350 failed episodes against 38, and the lower MSE on both ids: 80 k.
 gym_cnc/LemniscateObstacle-v0:
-  timesteps: 40000
+  timesteps: 80000
   eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 # SquareObstacle-v0 retrained with this file once the env checked contact over the whole
@@ -97,7 +109,7 @@ gym_cnc/LemniscateObstacle-v0:
 # clean), 0.91, 0.40 and 0.47 (seeds 2-4; seeds 2 and 4 failing 67 % and 33 % of those dev
 # episodes).
 gym_cnc/SquareObstacle-v0:
-  timesteps: 40000
+  timesteps: 80000
   eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
