@@ -124,6 +124,7 @@ COMMANDS = [
     ("baselines.rl.sweep", "Args"),
     ("baselines.rl.zoo", "Args"),
     ("baselines.rl.curves", "Args"),
+    ("baselines.rl.devcheck", "Args"),
     ("baselines.cognitive.tune", "Args"),
     ("baselines.cognitive.train_identifier", "Args"),
     ("gym_cnc.demo", "Args"),

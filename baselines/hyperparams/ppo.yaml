@@ -81,9 +81,9 @@ default:
 # 290 k, 190 k (square, seeds 0-4) and 160 k, 200 k, 120 k, 210 k, 230 k steps (lemniscate);
 # median over the seeds of the kept MSE x + y + θ: square 0.041 against 0.109 at 150 k,
 # lemniscate 0.028 against 0.031 (sum 0.069 against 0.140). But each kept model scored on the
-# comparison's 10 episodes of every dev scenario of its id (`python -m baselines.evaluate
-# --policy ppo --scenario S --episodes 10 --seed 100 --model RUN_DIR`), as sac.yaml's and
-# td3.yaml's recipes were, failed more episodes: 16 of 350 against 12 (square 16 of 200
+# comparison's 10 episodes of every dev scenario of its id (`python -m baselines.rl.devcheck
+# --algo ppo --env ID --root RUNS_DIR`), as sac.yaml's and td3.yaml's recipes were, failed
+# more episodes: 16 of 350 against 12 (square 16 of 200
 # against 11, 13 of them on dev-square-obstacle-torque-disturbed against 7; lemniscate 0 of
 # 150 against 1). Failed episodes rank first: 150 k stays. (The kept evaluations above see
 # only the three dev scenarios the RL runs are evaluated on, not the torque-disturbed one.)

@@ -91,8 +91,9 @@ gym_cnc/Square-v0:
 # evaluations off the path and the dev returns of seeds 0 and 1 were still rising. The same
 # sweep command with this file (236-587 s per run, the machine shared; the first 40 k steps
 # are the 40 k run's), each kept model scored on the comparison's 10 episodes of every dev
-# scenario of its id as above (failed episodes; median over the seeds of the mean MSE x + y + θ
-# of the completed ones):
+# scenario of its id as above (`python -m baselines.rl.devcheck --algo td3 --env ID --root
+# RUNS_DIR`: failed episodes; median over the seeds of the mean MSE x + y + θ of the completed
+# ones):
 #   SquareObstacle-v0: 37 of 200 against 36 (0.15 against 2.36): seeds 1 and 3 now keep
 #   evaluations that track (54 k and 80 k steps, MSE x + y + θ 0.15 and 0.059 against 4.5 and
 #   1.3), seed 1 failing 1 episode; seeds 0, 2 and 4 keep the same evaluations as at 40 k
