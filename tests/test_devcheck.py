@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from baselines import evaluate
-from baselines.comparison.scenarios import LATER_DEV_SCENARIOS, SCENARIOS
+from baselines.comparison.scenarios import DEV_SCENARIOS, LATER_DEV_SCENARIOS, SCENARIOS
 from baselines.rl import devcheck
 
 
@@ -20,9 +20,13 @@ def test_dev_scenarios_of_an_id_include_those_training_never_evaluates_on() -> N
     assert all(SCENARIOS[n].base == "gym_cnc/SquareObstacle-v0" for n in names)
 
 
-def test_an_id_without_dev_scenarios_is_refused_by_name() -> None:
-    with pytest.raises(ValueError, match="RandomTracking-v0"):
-        devcheck.dev_scenarios_of("gym_cnc/RandomTracking-v0")
+def test_the_generalist_id_runs_every_dev_scenario() -> None:
+    assert devcheck.dev_scenarios_of("gym_cnc/RandomTracking-v0") == list(DEV_SCENARIOS)
+
+
+def test_an_id_that_is_neither_a_base_nor_a_training_id_is_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="Tracking-v0"):
+        devcheck.dev_scenarios_of("gym_cnc/Tracking-v0")
 
 
 def test_a_missing_model_is_named(tmp_path: Path) -> None:

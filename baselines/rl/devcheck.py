@@ -30,7 +30,7 @@ from typing import Any
 
 from baselines import evaluate, files
 from baselines.cognitive.tune import completed
-from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS
+from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, TRAIN_SPLIT
 from baselines.mpc.tune import map_episodes
 from baselines.rl.hyperparams import ALGOS
 from baselines.rl.policy import MODELS_DIR, SEED_PREFIX, env_name
@@ -67,17 +67,20 @@ def parse_args(argv: list[str] | None = None) -> Args:
 
 
 def dev_scenarios_of(env_id: str) -> list[str]:
-    """The dev scenarios whose base is ``env_id``, in the split's order.
+    """The dev scenarios whose base is ``env_id``, in the split's order; every dev scenario
+    for a training id that is no scenario's base (``gym_cnc/RandomTracking-v0``, whose models
+    the comparison runs everywhere), as training's own evaluations do.
 
     Raises:
-        ValueError: none has that base.
+        ValueError: ``env_id`` is neither a dev scenario's base nor a training id.
     """
     names = [name for name in DEV_SCENARIOS if SCENARIOS[name].base == env_id]
+    if not names and env_id in TRAIN_SPLIT:
+        return list(DEV_SCENARIOS)
     if not names:
-        bases = sorted({SCENARIOS[name].base for name in DEV_SCENARIOS})
         raise ValueError(
-            f"no dev scenario derives from {env_id!r}; the dev scenarios' bases: "
-            + ", ".join(bases)
+            f"no dev scenario derives from {env_id!r} and it is no training id; the training "
+            "ids: " + ", ".join(TRAIN_SPLIT)
         )
     return names
 
