@@ -150,7 +150,8 @@ class NMPCOptions:
             (:class:`DisturbanceEstimate`), and predict with it; False predicts none.
         disturbance_frequency: f of that sinusoid [rad/s], > 0; the paper's 2 rad/s.
         disturbance_prior: weight of the prior "no disturbance" in that estimate, in periods
-            of full torque on the axis (as ``adaptation_prior``), > 0.
+            of full torque on the axis (as ``adaptation_prior``, which weighs the ratio's prior
+            in the joint fit of both estimates), > 0.
         disturbance_forgetting: its forgetting factor per period, in (0, 1].
         violation_weight: ρ, the exact (L1) penalty per metre on how far the plan's worst
             obstacle constraint of each period falls short [1/m], > 0, the shortfall at most
@@ -355,13 +356,16 @@ class DisturbanceEstimate(_PeriodFit):
 
         S_k = ∫ sin(f t) dt / dt,   C_k = ∫ cos(f t) dt / dt   over the period (|S_k|, |C_k| <= 1).
 
-    Per axis, the estimate is the least-squares fit with forgetting λ and a ridge prior of
-    weight w_0 at the nominal robot,
+    Per axis, the estimate is the least-squares fit with forgetting λ and a ridge prior at the
+    nominal robot,
 
         y_k - x_k = α S_k + β C_k                      (gains=False: the nominal gain), or
         y_k = ρ x_k + α S_k + β C_k                    (gains=True: ρ as :class:`GainEstimate`),
 
-    the prior being α = β = 0 (and ρ = 1). ρ is clipped to [0.5, 2].
+    the prior being α = β = 0 with weight w_0 (``prior``) and ρ = 1 with weight ``gain_prior``
+    (w_0 if None), both in periods of full torque. ρ is clipped to [0.5, 2]. With one
+    measurement per axis and period, the first periods cannot tell a gain error from the
+    sinusoid: the two weights decide how the fit splits what it sees.
 
     **For the prediction.** ``gym_cnc.dynamics`` adds a torque disturbance (w_1, w_2) sin(f t
     + φ) with one phase for both wheels. The two axes' (α, β) are therefore reduced to their
@@ -372,13 +376,21 @@ class DisturbanceEstimate(_PeriodFit):
     """
 
     def __init__(
-        self, task: Task, frequency: float, prior: float, forgetting: float, gains: bool
+        self,
+        task: Task,
+        frequency: float,
+        prior: float,
+        forgetting: float,
+        gains: bool,
+        gain_prior: float | None = None,
     ) -> None:
         super().__init__(task, prior, forgetting)
         self.frequency = frequency
         self.gains = gains
         n = 3 if gains else 2
         self.mean = np.array([1.0, 0.0, 0.0] if gains else [0.0, 0.0])  # the prior
+        rho = prior if gain_prior is None else gain_prior
+        self.weights = np.array([rho, prior, prior] if gains else [prior, prior])
         self.information = np.zeros((2, n, n))  # per axis: Σ λ^(K-k) φ_k φ_kᵀ
         self.moments = np.zeros((2, n))  # per axis: Σ λ^(K-k) φ_k y_k
 
@@ -407,11 +419,10 @@ class DisturbanceEstimate(_PeriodFit):
 
     def coefficients(self) -> np.ndarray:
         """Per axis (rows: v, omega), ([ρ,] α, β) of the fit."""
-        n = len(self.mean)
         rows = []
         for axis in range(2):
-            lhs = self.prior * np.eye(n) + self.information[axis]
-            rows.append(np.linalg.solve(lhs, self.prior * self.mean + self.moments[axis]))
+            lhs = np.diag(self.weights) + self.information[axis]
+            rows.append(np.linalg.solve(lhs, self.weights * self.mean + self.moments[axis]))
         return np.array(rows)
 
     @property
@@ -585,6 +596,7 @@ class NMPCPolicy(_TaskPolicy):
             opt.disturbance_prior,
             opt.disturbance_forgetting,
             gains=opt.gain_adaptation,
+            gain_prior=opt.adaptation_prior,
         )
         self.fallbacks = 0
         self.softened = 0

@@ -379,6 +379,28 @@ def test_disturbance_estimate_with_gains_separates_mass_from_disturbance() -> No
     assert predicted == pytest.approx(1.25 * np.array(truth.value(0.0)), abs=2e-4)
 
 
+def test_the_joint_fit_weighs_the_ratio_and_the_sinusoid_by_their_own_priors() -> None:
+    # One period of a robot 20 % lighter, no disturbance: the fit cannot yet tell a gain error
+    # from the sinusoid, and the two prior weights decide how it splits the extra acceleration.
+    task = _task("gym_cnc/Square-v0")
+    light = task.robot.scaled(0.8)
+
+    def after_one_period(**priors: float) -> DisturbanceEstimate:
+        estimate = DisturbanceEstimate(task, 2.0, forgetting=1.0, gains=True, **priors)
+        _periods(estimate, light, dynamics.Disturbance("none"), periods=1, seed=2)
+        return estimate
+
+    same = after_one_period(prior=1e-3)
+    assert same.ratios == after_one_period(prior=1e-3, gain_prior=1e-3).ratios  # None: prior
+    stiff_ratio = after_one_period(prior=1e-3, gain_prior=1.0)
+    stiff_sinusoid = after_one_period(prior=1.0, gain_prior=1e-3)
+    # The linear axis (this period's differential torque is too small to inform the other):
+    # the true ratio is 1.25. Equal weights (the defaults) put nearly all of it in the sinusoid.
+    assert stiff_ratio.ratios[0] < same.ratios[0] < 1.01 < 1.15 < stiff_sinusoid.ratios[0]
+    assert max(abs(w) for w in stiff_ratio.torques(0.0)[:2]) > 5e-3
+    assert max(abs(w) for w in stiff_sinusoid.torques(0.0)[:2]) < 1e-3
+
+
 def test_nmpc_keeps_clear_under_a_torque_disturbance_by_estimating_it() -> None:
     # Not a comparison scenario: the paper's square with its obstacle and a torque disturbance
     # of 0.015 N·m per wheel (1.5 times the test split's; 1.4 m/s² of forward acceleration) at
