@@ -38,7 +38,8 @@ from baselines import files
 from baselines.comparison.scenarios import SCENARIOS, select_scenarios
 from baselines.mpc.nmpc import SUCCESS
 from baselines.mpc.oracle import OracleOptions, OraclePolicy
-from baselines.mpc.tune import map_episodes, markers
+from baselines.mpc.tune import markers
+from baselines.parallel import map_episodes
 from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 

@@ -32,28 +32,23 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
 import sys
 import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, TypeVar
-
-from tqdm import tqdm
+from typing import Any
 
 from baselines import files
 from baselines.cognitive.tune import Score, dev_scenarios, score
 from baselines.comparison.scenarios import DEV_SCENARIOS, EPISODES, SCENARIOS
 from baselines.mpc.nmpc import NMPCOptions, NMPCPolicy
+from baselines.parallel import map_episodes
 from gym_cnc import cli
 from gym_cnc.evaluation import metrics, rollout
 
 DEFAULT_OUT = "baselines/mpc/data/tuning.json"
 DEFAULT_DOC = "docs/references.md"
 DOC_BLOCK = "nmpc-tune"
-J = TypeVar("J")
-R = TypeVar("R")
 
 
 def markers(block: str) -> tuple[str, str]:
@@ -135,30 +130,6 @@ def candidates(args: Args) -> list[NMPCOptions]:
     """The grid, in order (horizon slowest); each validated by ``NMPCOptions``."""
     values = [getattr(args, name) for name in TUNED]
     return [NMPCOptions(**dict(zip(TUNED, c, strict=True))) for c in itertools.product(*values)]
-
-
-def map_episodes(
-    function: Callable[[J], R],
-    jobs: Sequence[J],
-    workers: int | None,
-    desc: str,
-    progress: bool,
-) -> list[R]:
-    """``function`` of each job, in order, over ``workers`` processes (None: one per CPU;
-    1: in this process), with a progress bar (``function`` must be module level)."""
-    workers = workers or os.cpu_count() or 1
-    results: list[R] = []
-    with tqdm(total=len(jobs), desc=desc, disable=not progress, file=sys.stderr) as bar:
-        if workers == 1:
-            for job in jobs:
-                results.append(function(job))
-                bar.update()
-        else:
-            with ProcessPoolExecutor(workers) as pool:
-                for result in pool.map(function, jobs):
-                    results.append(result)
-                    bar.update()
-    return results
 
 
 def run_episode(job: tuple[NMPCOptions, str, int]) -> dict[str, Any]:

@@ -31,7 +31,7 @@ from typing import Any
 from baselines import evaluate, files
 from baselines.cognitive.tune import completed
 from baselines.comparison.scenarios import DEV_SCENARIOS, SCENARIOS, TRAIN_SPLIT
-from baselines.mpc.tune import map_episodes
+from baselines.parallel import map_episodes
 from baselines.rl.hyperparams import ALGOS
 from baselines.rl.policy import MODELS_DIR, SEED_PREFIX, env_name
 from gym_cnc import cli
