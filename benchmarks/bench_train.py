@@ -97,6 +97,16 @@ def frames_per_second(
     return (model.num_timesteps - before) / elapsed
 
 
+def timed_steps(algo: str, settings: dict[str, Any], quick: bool) -> int:
+    """Environment steps each timed ``learn`` runs: for PPO 8 whole rollouts of ``n_steps`` x
+    ``n_envs`` (2 with ``quick``), so that the copies' episodes, which start together, end and
+    reset several times within it; 1000 for SAC and TD3 (125 with ``quick``)."""
+    if algo != "ppo":
+        return 125 if quick else 1000
+    rollout = int(settings.get("n_steps", 2048)) * int(settings.get("n_envs", 1))
+    return rollout * (2 if quick else 8)
+
+
 def main(args: Args) -> dict[str, Any]:
     """Run the measurements, print the table, return the results."""
     import torch
@@ -112,9 +122,7 @@ def main(args: Args) -> dict[str, Any]:
         settings = load_hyperparams(algo, OUR_ID)
         if args.n_envs is not None:
             settings["n_envs"] = args.n_envs
-        steps = 4096 if algo == "ppo" else 1000
-        if args.quick:
-            steps //= 8
+        steps = timed_steps(algo, settings, args.quick)
         best = dict.fromkeys((label for label, _, _ in RUNS), 0.0)
         for _ in range(args.repeats):
             for label, env_id, make in RUNS:
