@@ -10,8 +10,31 @@
 # - log_std_init -1 (std 0.37 of the ±1 command range): SB3's default std of 1 learnt slower and
 #   ended worse on the dev lemniscate at 50 k steps (θ 0.018 against 0.009).
 # - gamma 0.98: a horizon of ~50 steps (25 s), half a lemniscate lap.
-# - 4 copies x 512 steps per update, minibatches of 256, 10 epochs: SB3's defaults otherwise.
+# - 32 copies x 64 steps per update (2048 steps, as 4 x 512 before), minibatches of 256, 10
+#   epochs, SB3's defaults otherwise; the copies are the rows of the numpy vector env
+#   (vec_env: numpy), where PPO trains ~2.3x faster than over 4 single envs (see "Many copies"
+#   below for the dev check that chose it, and the steps per id).
 # - net_arch 64-64: enough for a 21-input tracking law, and a small shipped file.
+# - Many copies (chosen on dev, 2026-12-24). The recipe before it was 4 single envs x 512 steps
+#   per update (DummyVecEnv), 150 k steps (400 k on RandomTracking-v0). Five seeds of every id
+#   were retrained with 32 copies x 64 steps on the numpy vector env, once with the same steps
+#   and once with 4x as many (600 k, 1.6 M on RandomTracking-v0: about the old runs' wall time,
+#   17-20 s per 150 k, 65-70 s per 600 k and 240-250 s per 1.6 M here), eval_freq and
+#   checkpoint_freq scaled with the steps. Each kept model was scored by `python -m
+#   baselines.rl.devcheck --algo ppo --env ID --root RUNS_DIR` (the comparison's 10 episodes of
+#   every dev scenario of the id). Failed dev episodes, then the median over seeds 0-4 of the
+#   mean MSE x + y + θ:
+#     id                     4 x 512, 150 k/400 k   32 x 64, same steps   32 x 64, 4x steps
+#     Lemniscate-v0          0 of 50, 0.0072        0 of 50, 0.0059       0 of 50, 0.0038
+#     Square-v0              0 of 50, 0.018         0 of 50, 0.020        0 of 50, 0.015
+#     LemniscateObstacle-v0  1 of 150, 0.031        0 of 150, 0.049       1 of 150, 0.028
+#     SquareObstacle-v0      11 of 200, 0.11        9 of 200, 0.17        17 of 200, 0.046
+#     RandomTracking-v0      70 of 450, 0.079       35 of 450, 0.105      19 of 450, 0.081
+#   One recipe per group of ids, as the file is organised (the plain ids in default, the two
+#   obstacle ids together, RandomTracking-v0), failed episodes first, then the MSE: 4x steps
+#   for the plain ids (lower MSE, no failure either way) and RandomTracking-v0 (19 failures
+#   against 35 and 70); the same 150 k steps for the obstacle ids (9 failures of 350 against 12
+#   and 18; most of every column's failures are on dev-square-obstacle-torque-disturbed).
 # - keep: best on the dev scenarios derived from the id (2 episodes each): an evaluation with a
 #   collision or an early end ranks below any clean one, then the MSE sum.
 # - Checked on dev and not adopted (seed 0, everything else as below; the square's MSE θ, which
@@ -31,15 +54,16 @@
 #     of all 80 evaluations failed (17.5 % from 200 k on), against 17.5 % (18.3 %) for the same
 #     five seeds without it. Every failure was a collision either way. Not cleaner.
 default:
-  timesteps: 150000
-  n_envs: 4
+  timesteps: 600000
+  n_envs: 32
+  vec_env: numpy
   normalize: true
-  eval_freq: 10000
+  eval_freq: 20000
   eval_episodes: 2
-  checkpoint_freq: 50000
+  checkpoint_freq: 200000
   keep: best
   env_kwargs: {action_mode: velocity}
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -88,6 +112,9 @@ default:
 # 150 against 1). Failed episodes rank first: 150 k stays. (The kept evaluations above see
 # only the three dev scenarios the RL runs are evaluated on, not the torque-disturbed one.)
 gym_cnc/LemniscateObstacle-v0:
+  timesteps: 150000
+  eval_freq: 10000
+  checkpoint_freq: 50000
   env_kwargs: &randomised_obstacle_training
     action_mode: velocity
     terminate_on_collision: false
@@ -101,11 +128,14 @@ gym_cnc/LemniscateObstacle-v0:
 # every dev episode of every evaluation up to 120 k steps: it learnt to pass the training
 # obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
 gym_cnc/SquareObstacle-v0:
+  timesteps: 150000
+  eval_freq: 10000
+  checkpoint_freq: 50000
   env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.
 gym_cnc/RandomTracking-v0:
-  timesteps: 400000
-  eval_freq: 25000
-  checkpoint_freq: 100000
+  timesteps: 1600000
+  eval_freq: 50000
+  checkpoint_freq: 400000
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}

@@ -11,15 +11,16 @@
 
 gym_cnc/Lemniscate-v0:
   # left out: keep: "best"
-  # left out: eval_freq: 10000
+  # left out: vec_env: "numpy"
+  # left out: eval_freq: 20000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 50000
-  n_timesteps: 150000
+  # left out: checkpoint_freq: 200000
+  n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -31,12 +32,13 @@ gym_cnc/Lemniscate-v0:
 
 gym_cnc/LemniscateObstacle-v0:
   # left out: keep: "best"
+  # left out: vec_env: "numpy"
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000
   n_timesteps: 150000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs:
     action_mode: velocity
@@ -45,7 +47,7 @@ gym_cnc/LemniscateObstacle-v0:
       disturbance_phase: true
       disturbance_scale: [0.5, 1.5]
       start_offset: [0.03, 0.03, 0.05]
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -57,15 +59,16 @@ gym_cnc/LemniscateObstacle-v0:
 
 gym_cnc/Square-v0:
   # left out: keep: "best"
-  # left out: eval_freq: 10000
+  # left out: vec_env: "numpy"
+  # left out: eval_freq: 20000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 50000
-  n_timesteps: 150000
+  # left out: checkpoint_freq: 200000
+  n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -77,12 +80,13 @@ gym_cnc/Square-v0:
 
 gym_cnc/SquareObstacle-v0:
   # left out: keep: "best"
+  # left out: vec_env: "numpy"
   # left out: eval_freq: 10000
   # left out: eval_episodes: 2
   # left out: checkpoint_freq: 50000
   n_timesteps: 150000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs:
     action_mode: velocity
@@ -91,7 +95,7 @@ gym_cnc/SquareObstacle-v0:
       disturbance_phase: true
       disturbance_scale: [0.5, 1.5]
       start_offset: [0.03, 0.03, 0.05]
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -103,15 +107,16 @@ gym_cnc/SquareObstacle-v0:
 
 gym_cnc/Tracking-v0:
   # left out: keep: "best"
-  # left out: eval_freq: 10000
+  # left out: vec_env: "numpy"
+  # left out: eval_freq: 20000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 50000
-  n_timesteps: 150000
+  # left out: checkpoint_freq: 200000
+  n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -123,15 +128,16 @@ gym_cnc/Tracking-v0:
 
 gym_cnc/RandomTracking-v0:
   # left out: keep: "best"
-  # left out: eval_freq: 25000
+  # left out: vec_env: "numpy"
+  # left out: eval_freq: 50000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 100000
-  n_timesteps: 400000
+  # left out: checkpoint_freq: 400000
+  n_timesteps: 1600000
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 32
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-  n_steps: 512
+  n_steps: 64
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
