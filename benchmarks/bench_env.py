@@ -16,8 +16,9 @@ Prints three tables:
 (c) a few other ids at 1024 robots, under the same law;
 
 then a short cProfile of the 4096-robot vector env under the law: where its time goes, and the
-time its numpy transcendental functions take (sin, cos, exp, ...: one float64 evaluation costs
-more than ten additions on a CPU without AVX-512), which alone caps its robot-steps/s.
+time its numpy transcendental functions take (sin, cos, exp, ...: numpy evaluates float64 sin
+and cos element by element, not with SIMD, even on a CPU with AVX-512, at the cost of tens of
+additions each), which alone caps its robot-steps/s.
 
 Each number is the best of ``repeats`` timed runs (``time.perf_counter``) of at least
 ``duration`` seconds. The single envs step with a fixed pre-generated array of uniform random
@@ -294,9 +295,10 @@ def transcendental_share(env_id: str, n: int, seed: int, steps: int) -> dict[str
     """Time in numpy's transcendental functions (:data:`TRANSCENDENTAL`) per vector step.
 
     Runs ``steps`` steps under the tracking law with each of those numpy functions wrapped
-    by a timer, then restores them. On a CPU without AVX-512 numpy evaluates float64 sin and
-    cos element by element, so their count per robot-step bounds the robot-steps per second
-    however fast the rest of the step is: ``cap`` = robots / (their time per step).
+    by a timer, then restores them. Numpy evaluates float64 sin and cos element by element
+    (not with SIMD, even on a CPU with AVX-512), so their count per robot-step bounds the
+    robot-steps per second however fast the rest of the step is: ``cap`` = robots / (their
+    time per step).
     """
     run, envs = tracking_vector_runner(env_id, n, seed)
     run(5)

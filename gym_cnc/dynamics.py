@@ -377,31 +377,59 @@ def step(
     # t0 (rows of a vector env at different times) and the rows' phases may be arrays: use xp
     # throughout. f (t0 + s) + phi, not f t0 + f s + phi: with phi = 0 the numbers are exactly
     # those of the sine without a phase.
-    cos0: Any = cos(f * t0 + phase) if mode != "none" else 0.0
+    argument0: Any = f * t0 + phase if mode != "none" else 0.0
+    cos0: Any = cos(argument0) if mode != "none" else 0.0
+    sin0: Any = sin(argument0) if mode == "torque" or (mode != "none" and xp is not math) else 0.0
     # f = 0: w is the constant A sin(phi), whose integrals are polynomials in s.
     const: Any = sin(phase) if f == 0.0 and mode != "none" else 0.0
+    # Arrays (xp=numpy: rows at their own times or phases): the sine and cosine at t0 + s by
+    # the angle-addition formulas from those at t0 and those of f s, which is a float unless
+    # the duration is per row, so that a row costs one sine and cosine per step instead of one
+    # per quadrature node; the last digits differ from the direct evaluation, which floats
+    # (xp=math, the single env) keep.
+    rows = xp is not math and f != 0.0
 
-    def primitive(s: float) -> Any:  # ∫_{t0}^{t0+s} sin(f u + phi) du
+    def phases(s: Any) -> tuple[Any, Any]:  # sin and cos of f (t0 + s) + phi
+        if not rows:
+            return sin(f * (t0 + s) + phase), cos(f * (t0 + s) + phase)
+        if isinstance(s, float):
+            c, z = math.cos(f * s), math.sin(f * s)
+        else:
+            c, z = cos(f * s), sin(f * s)
+        return sin0 * c + cos0 * z, cos0 * c - sin0 * z
+
+    def primitive(s: Any, at: tuple[Any, Any]) -> Any:  # ∫_{t0}^{t0+s} sin(f u + phi) du
         if f == 0.0:
             return const * s
-        return (cos0 - cos(f * (t0 + s) + phase)) / f
+        return (cos0 - at[1]) / f
 
-    def primitive2(s: float) -> Any:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w + phi) dw du
+    def primitive2(s: Any, at: tuple[Any, Any]) -> Any:  # ∫_0^s ∫_{t0}^{t0+u} sin(f w + phi)
         if f == 0.0:
             return 0.5 * const * s * s
-        return (cos0 * s - (sin(f * (t0 + s) + phase) - sin(f * t0 + phase)) / f) / f
+        return (cos0 * s - (at[0] - sin0) / f) / f
 
     sum_x: Any = 0.0
     sum_y: Any = 0.0
     for s, w in zip(offsets, weights, strict=True):
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
-        if mode == "velocity":
-            speed = speed + a1 * sin(f * (t0 + s) + phase)
-            heading = heading + a2 * primitive(s)
+        if mode == "velocity":  # primitive(s) inlined: this loop is the env's hot path
+            if rows:
+                sine_s, cosine_s = phases(s)
+                speed = speed + a1 * sine_s
+                heading = heading + a2 * ((cos0 - cosine_s) / f)
+            elif f != 0.0:
+                sine_s = sin(f * (t0 + s) + phase)
+                cosine_s = cos(f * (t0 + s) + phase)
+                speed = speed + a1 * sine_s
+                heading = heading + a2 * ((cos0 - cosine_s) / f)
+            else:
+                speed = speed + a1 * const
+                heading = heading + a2 * (const * s)
         elif mode == "torque":
-            speed = speed + dv * primitive(s)
-            heading = heading + dw * primitive2(s)
+            at = phases(s) if f != 0.0 else (const, 0.0)
+            speed = speed + dv * primitive(s, at)
+            heading = heading + dw * primitive2(s, at)
         ws = w * speed
         sum_x = sum_x + ws * cos(heading)
         sum_y = sum_y + ws * sin(heading)
@@ -409,10 +437,12 @@ def step(
     theta_new = theta + (omega + 0.5 * a_w * dt) * dt
     v_new = v + a_v * dt
     omega_new = omega + a_w * dt
-    if mode == "velocity":
-        theta_new = theta_new + a2 * primitive(dt)
-    elif mode == "torque":
-        v_new = v_new + dv * primitive(dt)
-        omega_new = omega_new + dw * primitive(dt)
-        theta_new = theta_new + dw * primitive2(dt)
+    if mode != "none":
+        at = phases(dt) if f != 0.0 else (const, 0.0)
+        if mode == "velocity":
+            theta_new = theta_new + a2 * primitive(dt, at)
+        else:
+            v_new = v_new + dv * primitive(dt, at)
+            omega_new = omega_new + dw * primitive(dt, at)
+            theta_new = theta_new + dw * primitive2(dt, at)
     return x + sum_x, y + sum_y, theta_new, v_new, omega_new
