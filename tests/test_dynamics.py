@@ -508,8 +508,15 @@ def test_numpy_arrays_give_the_same_numbers_as_math_per_row(mode: str) -> None:
         np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
 
 
+@pytest.mark.parametrize(
+    ("frequency", "per_row_duration"), [(2.0, False), (2.0, True), (0.0, True)]
+)
 @pytest.mark.parametrize("mode", DISTURBANCE_MODES)
-def test_disturbance_rows_give_each_row_its_own_amplitude_and_phase(mode: str) -> None:
+def test_disturbance_rows_give_each_row_its_own_amplitude_and_phase(
+    mode: str, frequency: float, per_row_duration: bool
+) -> None:
+    # With xp=numpy the disturbance at the nodes comes from the angle-addition formulas; with a
+    # per-row duration the nodes themselves are per row (gym_cnc.contact's bisection).
     rng = np.random.default_rng(5)
     n = 6
     states, torques = random_rows(rng, n)
@@ -517,39 +524,9 @@ def test_disturbance_rows_give_each_row_its_own_amplitude_and_phase(mode: str) -
     amplitude = rng.uniform(-0.03, 0.03, size=(n, 2))
     amplitude[2] = 0.0  # a row without disturbance among disturbed ones
     phase = rng.uniform(0.0, 2 * math.pi, n)
-    rows = DisturbanceRows(mode, (amplitude[:, 0], amplitude[:, 1]), 2.0, phase)  # type: ignore[arg-type]
-    quad = Quadrature.make(DT, panels=2, nodes=4)
-    batch = dynamics.step(
-        tuple(states.T), (torques[:, 0], torques[:, 1]), t0, PARAMS, rows, quad, xp=np
-    )
-    for i in range(n):
-        disturbance = Disturbance(mode, tuple(amplitude[i]), 2.0, float(phase[i]))  # type: ignore[arg-type]
-        row = dynamics.step(
-            tuple(float(c) for c in states[i]),
-            (float(torques[i, 0]), float(torques[i, 1])),
-            float(t0[i]),
-            PARAMS,
-            disturbance,
-            quad,
-        )
-        np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
-
-
-@pytest.mark.parametrize("frequency", [2.0, 0.0])
-@pytest.mark.parametrize("mode", ["velocity", "torque"])
-def test_rows_over_their_own_durations_match_math_per_row(mode: str, frequency: float) -> None:
-    # With xp=numpy the disturbance at the nodes comes from the angle-addition formulas; with a
-    # per-row duration the nodes themselves are per row (gym_cnc.contact's bisection).
-    rng = np.random.default_rng(8)
-    n = 7
-    states, torques = random_rows(rng, n)
-    t0 = rng.uniform(0.0, 40.0, n)
-    duration = rng.uniform(0.0, DT, n)
-    duration[0] = DT
-    amplitude = rng.uniform(-0.03, 0.03, size=(n, 2))
-    phase = rng.uniform(0.0, 2 * math.pi, n)
+    duration = rng.uniform(0.0, DT, n) if per_row_duration else None
     rows = DisturbanceRows(mode, (amplitude[:, 0], amplitude[:, 1]), frequency, phase)  # type: ignore[arg-type]
-    quad = Quadrature.make(DT)
+    quad = Quadrature.make(DT, panels=2, nodes=4)
     batch = dynamics.step(
         tuple(states.T),
         (torques[:, 0], torques[:, 1]),
@@ -569,7 +546,7 @@ def test_rows_over_their_own_durations_match_math_per_row(mode: str, frequency: 
             PARAMS,
             disturbance,
             quad,
-            duration=float(duration[i]),
+            duration=None if duration is None else float(duration[i]),
         )
         np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
 
