@@ -13,7 +13,8 @@ Prints three tables:
     (:class:`TrackingLaw`), against Gymnasium's ``CartPoleVectorEnv`` at the same sizes
     (target >= 3 M robot-steps/s at 4096 for LemniscateObstacle-v0), with the mean episode
     length under that law;
-(c) a few other ids at 1024 robots, under the same law;
+(c) a few other ids at 1024 robots, under the same law, and our id on randomised episodes
+    (``randomize``: each row its own disturbance phase and amplitude);
 
 then a short cProfile of the 4096-robot vector env under the law: where its time goes, and the
 time its numpy transcendental functions take (sin, cos, exp, ...: numpy evaluates float64 sin
@@ -55,6 +56,12 @@ from gym_cnc.env import TrackingEnv
 
 OUR_ID = "gym_cnc/LemniscateObstacle-v0"
 SIZES = (1, 64, 1024, 4096)
+# Table (c)'s randomised episodes: baselines/hyperparams/ppo.yaml's obstacle-id training draws.
+RANDOMIZED = {
+    "disturbance_phase": True,
+    "disturbance_scale": [0.5, 1.5],
+    "start_offset": [0.03, 0.03, 0.05],
+}
 
 
 @dataclasses.dataclass
@@ -204,14 +211,23 @@ class TrackingLaw:
 
 
 def tracking_vector_runner(
-    env_id: str, n: int, seed: int, lengths: list[int] | None = None
+    env_id: str,
+    n: int,
+    seed: int,
+    lengths: list[int] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> tuple[Runner, gym.vector.VectorEnv]:
     """Our vector env in velocity mode, stepped with :class:`TrackingLaw`'s actions.
 
-    ``lengths``, when given, collects the length [steps] of every episode that ends.
+    ``lengths``, when given, collects the length [steps] of every episode that ends;
+    ``env_kwargs`` are further keywords of the id.
     """
     envs = gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="vector_entry_point", action_mode="velocity"
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        action_mode="velocity",
+        **(env_kwargs or {}),
     )
     obs, _ = envs.reset(seed=seed)
     law = TrackingLaw.for_env(envs.unwrapped.template)  # type: ignore[attr-defined]
@@ -416,18 +432,21 @@ def main(args: Args) -> dict[str, Any]:
         "length [steps] of the episodes that ended under the law (nan: none did)\n"
     )
 
-    # (c) other ids: no obstacle (no range queries), and drawn scenarios (per-row Python resets).
+    # (c) other ids: no obstacle (no range queries), drawn scenarios (per-row Python resets),
+    # and randomised episodes (each row its own disturbance phase and amplitude, as PPO trains
+    # on the obstacle ids: the disturbance is evaluated per row).
     others: list[dict[str, Any]] = []
-    for env_id in (
-        "gym_cnc/Lemniscate-v0",
-        "gym_cnc/SquareObstacle-v0",
-        "gym_cnc/RandomTracking-v0",
+    for label, env_id, env_kwargs in (
+        ("gym_cnc/Lemniscate-v0", "gym_cnc/Lemniscate-v0", None),
+        ("gym_cnc/SquareObstacle-v0", "gym_cnc/SquareObstacle-v0", None),
+        ("gym_cnc/RandomTracking-v0", "gym_cnc/RandomTracking-v0", None),
+        (f"{OUR_ID}, randomize", OUR_ID, {"randomize": RANDOMIZED}),
     ):
         lengths = []
-        run, envs = tracking_vector_runner(env_id, 1024, args.seed, lengths)
+        run, envs = tracking_vector_runner(env_id, 1024, args.seed, lengths, env_kwargs)
         others.append(
             {
-                "env": env_id,
+                "env": label,
                 "num_envs": 1024,
                 "ours": best_rate(run, args.duration, args.repeats),
                 "mean_episode_length": mean_length(lengths),
@@ -438,7 +457,7 @@ def main(args: Args) -> dict[str, Any]:
     print("(c) other ids at 1024 robots under the tracking law, robot-steps/s")
     for other in others:
         print(
-            f"| {other['env']:32} | {other['ours']:12.0f} | episode "
+            f"| {other['env']:42} | {other['ours']:12.0f} | episode "
             f"{other['mean_episode_length']:6.1f} |"
         )
     print()
