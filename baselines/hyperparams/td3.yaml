@@ -109,8 +109,16 @@ gym_cnc/LemniscateObstacle-v0:
 # --seeds 0 1 2 3 4 --ship`, 166-186 s per run): kept dev MSE x 0.0039 and 0.032 (seeds 0, 1,
 # clean), 0.91, 0.40 and 0.47 (seeds 2-4; seeds 2 and 4 failing 67 % and 33 % of those dev
 # episodes).
+# 160 k steps on SquareObstacle-v0 (was 80 k; tried on this id only, whose seeds 2 and 4 never
+# kept a clean evaluation): the same sweep command with this file (596-682 s per run), scored
+# by `python -m baselines.rl.devcheck --algo td3 --env gym_cnc/SquareObstacle-v0 --root
+# RUNS_DIR`: 32 of 200 dev episodes failed against 37, median MSE x + y + θ 0.158 against
+# 0.15. Seed 1 keeps a later evaluation (0 of 40 failed against 1), seed 3 one that tracks
+# better (0.045 against 0.059), seed 4 one at 4 of 40 failed against 8 (still off the path,
+# 0.39); seeds 0 and 2 keep the same evaluations as at 80 k, seed 2 failing 27 of 40: none of
+# its 80 evaluations is clean. Failures first: 160 k.
 gym_cnc/SquareObstacle-v0:
-  timesteps: 80000
+  timesteps: 160000
   eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
 
