@@ -379,15 +379,15 @@ def step(
     # those of the sine without a phase.
     argument0: Any = f * t0 + phase if mode != "none" else 0.0
     cos0: Any = cos(argument0) if mode != "none" else 0.0
-    sin0: Any = sin(argument0) if mode == "torque" or (mode != "none" and xp is not math) else 0.0
+    sin0: Any = sin(argument0) if mode == "torque" or (mode != "none" and xp is np) else 0.0
     # f = 0: w is the constant A sin(phi), whose integrals are polynomials in s.
     const: Any = sin(phase) if f == 0.0 and mode != "none" else 0.0
     # Arrays (xp=numpy: rows at their own times or phases): the sine and cosine at t0 + s by
     # the angle-addition formulas from those at t0 and those of f s, which is a float unless
     # the duration is per row, so that a row costs one sine and cosine per step instead of one
     # per quadrature node; the last digits differ from the direct evaluation, which floats
-    # (xp=math, the single env) keep.
-    rows = xp is not math and f != 0.0
+    # (xp=math, the single env) and CasADi expressions (baselines.mpc.model) keep.
+    rows = xp is np and f != 0.0
 
     def phases(s: Any) -> tuple[Any, Any]:  # sin and cos of f (t0 + s) + phi
         if not rows:
