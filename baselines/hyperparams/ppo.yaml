@@ -10,10 +10,11 @@
 # - log_std_init -1 (std 0.37 of the ±1 command range): SB3's default std of 1 learnt slower and
 #   ended worse on the dev lemniscate at 50 k steps (θ 0.018 against 0.009).
 # - gamma 0.98: a horizon of ~50 steps (25 s), half a lemniscate lap.
-# - 32 copies x 64 steps per update (2048 steps, as 4 x 512 before), minibatches of 256, 10
-#   epochs, SB3's defaults otherwise; the copies are the rows of the numpy vector env
-#   (vec_env: numpy), where PPO trains ~2.3x faster than over 4 single envs (see "Many copies"
-#   below for the dev check that chose it, and the steps per id).
+# - 64 copies x 32 steps per update (32 x 64 on the obstacle ids; 2048 steps either way, as
+#   4 x 512 before), minibatches of 256, 10 epochs, SB3's defaults otherwise; the copies are
+#   the rows of the numpy vector env (vec_env: numpy), where PPO trains ~2.3x faster than over
+#   4 single envs (see "Many copies" below for the dev checks that chose them, and the steps
+#   per id).
 # - net_arch 64-64: enough for a 21-input tracking law, and a small shipped file.
 # - Many copies (chosen on dev, 2026-12-24). The recipe before it was 4 single envs x 512 steps
 #   per update (DummyVecEnv), 150 k steps (400 k on RandomTracking-v0). Five seeds of every id
@@ -35,6 +36,13 @@
 #   for the plain ids (lower MSE, no failure either way) and RandomTracking-v0 (19 failures
 #   against 35 and 70); the same 150 k steps for the obstacle ids (9 failures of 350 against 12
 #   and 18; most of every column's failures are on dev-square-obstacle-torque-disturbed).
+# - 64 copies x 32 steps (the same 2048 steps per update), checked the same way afterwards
+#   (`python -m baselines.rl.devcheck`, five seeds, the steps above): Lemniscate-v0 0 of 50,
+#   0.0037; Square-v0 0 of 50, 0.0145; LemniscateObstacle-v0 3 of 150, 0.036;
+#   SquareObstacle-v0 18 of 200, 0.26; RandomTracking-v0 9 of 450, 0.081. By the same rule:
+#   64 copies for the plain ids (no failure either way, MSE 0.0037 + 0.0145 against 0.0038 +
+#   0.015: within what seeds differ by, but the rule takes it) and RandomTracking-v0 (9 failures
+#   against 19); 32 copies stay on the two obstacle ids (9 of 350 against 21).
 # - keep: best on the dev scenarios derived from the id (2 episodes each): an evaluation with a
 #   collision or an early end ranks below any clean one, then the MSE sum.
 # - Checked on dev and not adopted (seed 0, everything else as below; the square's MSE θ, which
@@ -55,7 +63,7 @@
 #     five seeds without it. Every failure was a collision either way. Not cleaner.
 default:
   timesteps: 600000
-  n_envs: 32
+  n_envs: 64
   vec_env: numpy
   normalize: true
   eval_freq: 20000
@@ -63,7 +71,7 @@ default:
   checkpoint_freq: 200000
   keep: best
   env_kwargs: {action_mode: velocity}
-  n_steps: 64
+  n_steps: 32
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -113,6 +121,8 @@ default:
 # only the three dev scenarios the RL runs are evaluated on, not the torque-disturbed one.)
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 150000
+  n_envs: 32
+  n_steps: 64
   eval_freq: 10000
   checkpoint_freq: 50000
   env_kwargs: &randomised_obstacle_training
@@ -129,6 +139,8 @@ gym_cnc/LemniscateObstacle-v0:
 # obstacle, not the dev ones elsewhere on the square. Failures rank first, so from scratch.
 gym_cnc/SquareObstacle-v0:
   timesteps: 150000
+  n_envs: 32
+  n_steps: 64
   eval_freq: 10000
   checkpoint_freq: 50000
   env_kwargs: *randomised_obstacle_training

@@ -17,10 +17,10 @@ gym_cnc/Lemniscate-v0:
   # left out: checkpoint_freq: 200000
   n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 32
+  n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 64
+  n_steps: 32
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -65,10 +65,10 @@ gym_cnc/Square-v0:
   # left out: checkpoint_freq: 200000
   n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 32
+  n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 64
+  n_steps: 32
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -113,10 +113,10 @@ gym_cnc/Tracking-v0:
   # left out: checkpoint_freq: 200000
   n_timesteps: 600000
   policy: MlpPolicy
-  n_envs: 32
+  n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity}
-  n_steps: 64
+  n_steps: 32
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
@@ -134,10 +134,10 @@ gym_cnc/RandomTracking-v0:
   # left out: checkpoint_freq: 400000
   n_timesteps: 1600000
   policy: MlpPolicy
-  n_envs: 32
+  n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
-  n_steps: 64
+  n_steps: 32
   batch_size: 256
   n_epochs: 10
   gamma: 0.98
