@@ -413,14 +413,13 @@ def step(
     for s, w in zip(offsets, weights, strict=True):
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
-        if mode == "velocity":  # primitive(s) inlined: this loop is the env's hot path
-            if rows:
-                sine_s, cosine_s = phases(s)
-                speed = speed + a1 * sine_s
-                heading = heading + a2 * ((cos0 - cosine_s) / f)
-            elif f != 0.0:
-                sine_s = sin(f * (t0 + s) + phase)
-                cosine_s = cos(f * (t0 + s) + phase)
+        if mode == "velocity":  # phases and primitive inlined for floats: the env's hot path
+            if f != 0.0:
+                if rows:
+                    sine_s, cosine_s = phases(s)
+                else:
+                    sine_s = sin(f * (t0 + s) + phase)
+                    cosine_s = cos(f * (t0 + s) + phase)
                 speed = speed + a1 * sine_s
                 heading = heading + a2 * ((cos0 - cosine_s) / f)
             else:
