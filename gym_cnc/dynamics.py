@@ -40,6 +40,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Sequence
 from types import ModuleType
 from typing import Any, Literal
 
@@ -50,6 +51,10 @@ from gym_cnc.validation import is_real, real_number, string_hint
 
 DisturbanceMode = Literal["velocity", "torque", "none"]
 DISTURBANCE_MODES: tuple[str, ...] = ("velocity", "torque", "none")
+# step() on arrays evaluates every quadrature node in one pass while rows x nodes is at most
+# this (3072: 512 rows of the default 6 nodes); beyond it, node after node, which is faster
+# there (the (K, N) temporaries leave the cache; docs/performance.md). Same numbers either way.
+NODES_AT_ONCE = 3072
 MAX_QUADRATURE_PANELS = 1000  # Quadrature.make's limit: 6000 nodes a step is already very slow
 
 
@@ -389,10 +394,13 @@ def step(
     # (xp=math, the single env) and CasADi expressions (baselines.mpc.model) keep.
     rows = xp is np and f != 0.0
 
-    def phases(s: Any) -> tuple[Any, Any]:  # sin and cos of f (t0 + s) + phi
+    def phases(s: Any, of_s: tuple[Any, Any] | None = None) -> tuple[Any, Any]:
+        """sin and cos of f (t0 + s) + phi; ``of_s``: cos and sin of f s if known."""
         if not rows:
             return sin(f * (t0 + s) + phase), cos(f * (t0 + s) + phase)
-        if isinstance(s, float):
+        if of_s is not None:
+            c, z = of_s
+        elif isinstance(s, float):
             c, z = math.cos(f * s), math.sin(f * s)
         else:
             c, z = cos(f * s), sin(f * s)
@@ -408,15 +416,31 @@ def step(
             return 0.5 * const * s * s
         return (cos0 * s - (at[0] - sin0) / f) / f
 
+    # Arrays of few rows (xp=numpy): every node at once, as the rows of (K, N) arrays, summed
+    # over the nodes in their order at the end (np.add.reduce along the first axis adds row
+    # after row, as the loop does, to the bit), so that a node costs no numpy calls of its own:
+    # at a few dozen rows the calls, not the arithmetic, are the cost. of_s: the nodes' cosines
+    # and sines of f s, computed by math as for floats (None: phases() computes them).
+    nodes: Any = zip(offsets, weights, strict=True)
+    of_s: tuple[Any, Any] | None = None
+    at_once = xp is np and np.size(theta) * len(offsets) <= NODES_AT_ONCE
+    if at_once:
+        if rows and isinstance(offsets[0], float):
+            of_s = (
+                _node_column([math.cos(f * s) for s in offsets]),
+                _node_column([math.sin(f * s) for s in offsets]),
+            )
+        nodes = [(_node_column(offsets), _node_column(weights))]
+
     sum_x: Any = 0.0
     sum_y: Any = 0.0
-    for s, w in zip(offsets, weights, strict=True):
+    for s, w in nodes:
         heading = theta + (omega + 0.5 * a_w * s) * s
         speed = v + a_v * s
         if mode == "velocity":  # phases and primitive inlined for floats: the env's hot path
             if f != 0.0:
                 if rows:
-                    sine_s, cosine_s = phases(s)
+                    sine_s, cosine_s = phases(s, of_s)
                 else:
                     sine_s = sin(f * (t0 + s) + phase)
                     cosine_s = cos(f * (t0 + s) + phase)
@@ -426,12 +450,15 @@ def step(
                 speed = speed + a1 * const
                 heading = heading + a2 * (const * s)
         elif mode == "torque":
-            at = phases(s) if f != 0.0 else (const, 0.0)
+            at = phases(s, of_s) if f != 0.0 else (const, 0.0)
             speed = speed + dv * primitive(s, at)
             heading = heading + dw * primitive2(s, at)
         ws = w * speed
         sum_x = sum_x + ws * cos(heading)
         sum_y = sum_y + ws * sin(heading)
+    if at_once:
+        sum_x = np.add.reduce(sum_x, axis=0)
+        sum_y = np.add.reduce(sum_y, axis=0)
 
     theta_new = theta + (omega + 0.5 * a_w * dt) * dt
     v_new = v + a_v * dt
@@ -445,3 +472,9 @@ def step(
             omega_new = omega_new + dw * primitive(dt, at)
             theta_new = theta_new + dw * primitive2(dt, at)
     return x + sum_x, y + sum_y, theta_new, v_new, omega_new
+
+
+def _node_column(values: Sequence[Any]) -> NDArray[np.float64]:
+    """Per-node floats as a (K, 1) column, or per-node (N,) arrays as a (K, N) array."""
+    column = np.array(values, dtype=np.float64)
+    return column[:, None] if column.ndim == 1 else column

@@ -551,6 +551,51 @@ def test_disturbance_rows_give_each_row_its_own_amplitude_and_phase(
         np.testing.assert_allclose([c[i] for c in batch], row, rtol=1e-13, atol=1e-14)
 
 
+@pytest.mark.parametrize("duration", [None, "shared", "per row"])
+@pytest.mark.parametrize("per_row_disturbance", [False, True])
+@pytest.mark.parametrize("mode", DISTURBANCE_MODES)
+def test_all_nodes_at_once_equal_node_after_node_to_the_bit(
+    monkeypatch: pytest.MonkeyPatch, mode: str, per_row_disturbance: bool, duration: str | None
+) -> None:
+    # Few rows take every quadrature node in one pass of (K, N) arrays; many rows go node
+    # after node (NODES_AT_ONCE). The two must be the same numbers, not merely close.
+    rng = np.random.default_rng(17)
+    n = 7
+    states, torques = random_rows(rng, n)
+    t0 = rng.uniform(0.0, 40.0, n)
+    disturbance: Disturbance | DisturbanceRows = Disturbance(mode, (0.01, -0.02), 2.0, 0.4)  # type: ignore[arg-type]
+    if per_row_disturbance:
+        amplitude = rng.uniform(-0.03, 0.03, size=(n, 2))
+        disturbance = DisturbanceRows(
+            mode,  # type: ignore[arg-type]
+            (amplitude[:, 0], amplitude[:, 1]),
+            2.0,
+            rng.uniform(0.0, 2 * math.pi, n),
+        )
+    span = {None: None, "shared": 0.3, "per row": rng.uniform(0.0, DT, n)}[duration]
+    quad = Quadrature.make(DT)
+
+    def run() -> tuple[np.ndarray, ...]:
+        return dynamics.step(
+            tuple(states.T),
+            (torques[:, 0], torques[:, 1]),
+            t0,
+            PARAMS,
+            disturbance,
+            quad,
+            xp=np,
+            duration=span,
+        )
+
+    assert n * len(quad.offsets) <= dynamics.NODES_AT_ONCE
+    at_once = run()
+    monkeypatch.setattr(dynamics, "NODES_AT_ONCE", 0)
+    one_by_one = run()
+    for a, b in zip(at_once, one_by_one, strict=True):
+        assert a.shape == b.shape == (n,)
+        np.testing.assert_array_equal(a, b)
+
+
 def test_disturbance_rows_validation() -> None:
     ok = (np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="mode"):
