@@ -83,6 +83,24 @@ default:
     net_arch: [64, 64]
     log_std_init: -1.0
 
+# Square-v0: 2.4 M steps (4x the default's 600 k), chosen on dev (2026-12-24). The square's
+# MSE θ, which its corners dominate, stayed above the RL target (a quarter of Table 1's 0.0317)
+# at 600 k. Five seeds retrained at 2.4 M steps (eval_freq and checkpoint_freq scaled with the
+# steps; 141-153 s per run here), once on the id's fixed episode as the default trains and once
+# on randomised episodes (the obstacle ids' `randomize` below), each kept model scored by
+# `python -m baselines.rl.devcheck --algo ppo --env gym_cnc/Square-v0 --root RUNS_DIR` (10
+# episodes of dev-square-large). Failed dev episodes; median over seeds 0-4 of the mean MSE
+# x + y + θ; the seeds' MSE θ:
+#   600 k, fixed (shipped before)   0 of 50, 0.0145; θ 0.0183, 0.0112, 0.0148, 0.0135, 0.0109
+#   2.4 M, fixed                    0 of 50, 0.0123; θ 0.0183, 0.0082, 0.0157, 0.0093, 0.0114
+#   2.4 M, randomised               0 of 50, 0.0143; θ 0.0241, 0.0106, 0.0163, 0.0112, 0.0133
+# No failure anywhere; the lower MSE: 2.4 M on the fixed episode. Seed 0 keeps the same
+# evaluation as at 600 k (its best of both runs).
+gym_cnc/Square-v0:
+  timesteps: 2400000
+  eval_freq: 80000
+  checkpoint_freq: 800000
+
 # The obstacle ids: train without ending the episode on contact (the collision term, -10 per
 # step in contact, still applies), so that a collision is a cost to reduce by steering around
 # rather than an episode end to flee. Evaluation uses the dev scenarios, which do terminate.

@@ -108,9 +108,12 @@ def plot_curves(out: Path, panels: dict[str, dict[str, list[tuple[Path, bool]]]]
                         color=COLOURS[algo],
                     )
         for ax in (top, bottom):
-            # Step labels at 1 and 3 per decade, no minor labels: those of a log axis spanning
-            # about a decade run into each other.
-            ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 3.0)))
+            # Step labels at 1 and 3 per decade (at 1 only where the axis spans more than
+            # three decades), no minor labels: in a panel this narrow more labels run into
+            # each other.
+            low, high = ax.get_xlim()
+            subs = (1.0,) if high > 1e3 * low else (1.0, 3.0)
+            ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=subs))
             ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
             ax.xaxis.set_minor_formatter(NullFormatter())
             ax.yaxis.set_minor_formatter(NullFormatter())

@@ -60,10 +60,10 @@ gym_cnc/LemniscateObstacle-v0:
 gym_cnc/Square-v0:
   # left out: keep: "best"
   # left out: vec_env: "numpy"
-  # left out: eval_freq: 20000
+  # left out: eval_freq: 80000
   # left out: eval_episodes: 2
-  # left out: checkpoint_freq: 200000
-  n_timesteps: 600000
+  # left out: checkpoint_freq: 800000
+  n_timesteps: 2400000
   policy: MlpPolicy
   n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
