@@ -164,6 +164,12 @@ gym_cnc/SquareObstacle-v0:
   env_kwargs: *randomised_obstacle_training
 
 # RandomTracking-v0: more steps for the variety, evaluated on every dev scenario.
+# 3.2 M steps (twice the 1.6 M, eval_freq 100 k, checkpoint_freq 800 k; 396-590 s per run, the
+# machine shared) checked on dev and not adopted (2026-12-24): `python -m baselines.rl.devcheck
+# --algo ppo --env gym_cnc/RandomTracking-v0 --root RUNS_DIR` (10 episodes of every dev
+# scenario) failed 13 of 450 dev episodes (seeds 0-4: 0, 2, 7, 3, 1) against 9 (0, 5, 0, 3, 1)
+# for the shipped 1.6 M runs, median MSE x + y + θ 0.084 against 0.081; seeds 0 and 4 keep the
+# same evaluations either way.
 gym_cnc/RandomTracking-v0:
   timesteps: 1600000
   eval_freq: 50000

@@ -117,10 +117,19 @@ gym_cnc/LemniscateObstacle-v0:
 # better (0.045 against 0.059), seed 4 one at 4 of 40 failed against 8 (still off the path,
 # 0.39); seeds 0 and 2 keep the same evaluations as at 80 k, seed 2 failing 27 of 40: none of
 # its 80 evaluations is clean. Failures first: 160 k.
+# Exploration noise std 0.2 on SquareObstacle-v0 (was the default's 0.1; 2026-12-24). Seed 2's
+# evaluations all ended early off the path (dev return ~7 against ~50-57 for the seeds that
+# track): a policy that never found the way round the obstacle, which more steps did not
+# change; SAC, whose exploration is its stochastic policy, kept every seed clean on this id.
+# The same sweep command with action_noise_std 0.2 in this section (574-729 s per run, two at
+# once), scored as above: 2 of 200 dev episodes failed against 32 (seeds 0-4: 0, 0, 0, 0, 2
+# against 1, 0, 27, 0, 4), median MSE x + y + θ 0.072 against 0.158; seed 1 still lags the
+# reference (MSE x 0.31), seed 2 tracks (0.072). Failures first: 0.2.
 gym_cnc/SquareObstacle-v0:
   timesteps: 160000
   eval_episodes: 10
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
+  action_noise_std: 0.2
 
 # RandomTracking-v0 in velocity mode, as sac.yaml's section (100 k steps, evaluated every 5 k
 # on every dev scenario of the comparison, 2 episodes each, checkpoints every 10 k, keep: best,

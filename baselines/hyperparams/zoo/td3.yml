@@ -86,7 +86,7 @@ gym_cnc/SquareObstacle-v0:
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   env_kwargs: {action_mode: velocity, terminate_on_collision: false}
   noise_type: normal
-  noise_std: 0.1
+  noise_std: 0.2
   learning_rate: 0.001
   buffer_size: 200000
   learning_starts: 2000
