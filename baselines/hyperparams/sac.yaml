@@ -76,6 +76,15 @@ default:
 # not the 12 k runs continued: the same seed and settings gave other numbers on this machine).
 gym_cnc/Square-v0:
   timesteps: 40000
+# Lemniscate-v0: 40 k steps as on the square (was the default's 12 k; 2026-12-24). Its test
+# MSE θ (median over seeds 0.0095) was above the RL target, a quarter of Table 1's 0.0356.
+# `python -m baselines.rl.sweep --algos sac --envs gym_cnc/Lemniscate-v0 --seeds 0 1 2 3 4`
+# with timesteps 40000 here (148-262 s per run, the machine shared), each kept model scored by
+# `python -m baselines.rl.devcheck --algo sac --env gym_cnc/Lemniscate-v0 --root RUNS_DIR` (10
+# episodes of dev-lemniscate-small): 0 of 50 failed either way, median MSE x + y + θ 0.0066
+# against 0.011 at 12 k (the seeds' θ 0.0040-0.0054 against 0.0073-0.012): 40 k.
+gym_cnc/Lemniscate-v0:
+  timesteps: 40000
 # The obstacle ids train on randomised episodes, as ppo.yaml's (`randomize`: each training
 # reset draws the disturbance's phase, an amplitude scale in [0.5, 1.5] and a start offset of
 # up to (3 cm, 3 cm, 0.05 rad), the comparison's EPISODE_RANDOMIZATION), chosen on dev by the
