@@ -114,8 +114,16 @@ gym_cnc/Lemniscate-v0:
 #   dev-square-obstacle-torque-disturbed, which neither selection evaluates on.
 #   LemniscateObstacle-v0: 0 of 150 against 1 (0.070 both).
 # Five of the ten runs kept the same evaluation either way. Fewer failures: 10 episodes.
+# LemniscateObstacle-v0: 80 k steps (was 40 k; 2026-12-24). Its test MSE θ (median over seeds
+# 0.043) was above Table 1's 0.0356. The five seeds retrained with timesteps 80000 here (`python
+# -m baselines.rl.sweep --algos sac --envs gym_cnc/LemniscateObstacle-v0 --seeds 0 1 2 3 4`,
+# 350-507 s per run, the machine shared), each kept model scored by `python -m
+# baselines.rl.devcheck --algo sac --env gym_cnc/LemniscateObstacle-v0 --root RUNS_DIR`: 0 of
+# 150 dev episodes failed either way, median MSE x + y + θ 0.063 against 0.070 (seeds 0, 3 and
+# 4 keep later evaluations, 0.063, 0.018, 0.023 against 0.070, 0.036, 0.035; seeds 1 and 2 the
+# same ones as at 40 k): 80 k.
 gym_cnc/LemniscateObstacle-v0:
-  timesteps: 40000
+  timesteps: 80000
   eval_episodes: 10
   env_kwargs: &randomised_obstacle_training
     action_mode: velocity
