@@ -100,6 +100,11 @@ gym_cnc/Square-v0:
 #   (seeds 2 and 4 failing 27 and 8 of 40: no later evaluation of theirs is clean).
 #   LemniscateObstacle-v0: 0 of 150 against 2 (0.11 against 0.27).
 # 37 of 350 failed episodes against 38, and the lower MSE on both ids: 80 k.
+# Exploration noise std 0.2 (SquareObstacle-v0's, below) checked on LemniscateObstacle-v0 too
+# and not adopted (2026-12-24): the same sweep command with action_noise_std 0.2 in this section
+# (180-215 s per run), scored as above: 1 of 150 dev episodes failed against 0, median MSE
+# x + y + θ 0.134 against 0.11 (seeds 0 and 4 keep evaluations with θ 1.74 and 0.41: headings
+# near π off the reference's). 0.1 stays here.
 gym_cnc/LemniscateObstacle-v0:
   timesteps: 80000
   eval_episodes: 10
