@@ -132,8 +132,13 @@ gym_cnc/LemniscateObstacle-v0:
       disturbance_phase: true
       disturbance_scale: [0.5, 1.5]
       start_offset: [0.03, 0.03, 0.05]
+# SquareObstacle-v0: 80 k steps (was 40 k; 2026-12-24), as on the lemniscate's obstacle id above:
+# the same sweep command with timesteps 80000 here (289-616 s per run, the machine shared),
+# scored by `python -m baselines.rl.devcheck --algo sac --env gym_cnc/SquareObstacle-v0 --root
+# RUNS_DIR`: 5 of 200 dev episodes failed either way (seeds 0-4: 0, 1, 2, 2, 0 against 0, 0,
+# 2, 2, 1), median MSE x + y + θ 0.093 against 0.139 (seed 2 keeps the same evaluation): 80 k.
 gym_cnc/SquareObstacle-v0:
-  timesteps: 40000
+  timesteps: 80000
   eval_episodes: 10
   env_kwargs: *randomised_obstacle_training
 

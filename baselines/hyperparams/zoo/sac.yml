@@ -80,7 +80,7 @@ gym_cnc/SquareObstacle-v0:
   # left out: eval_freq: 2000
   # left out: eval_episodes: 10
   # left out: checkpoint_freq: 4000
-  n_timesteps: 40000
+  n_timesteps: 80000
   policy: MlpPolicy
   n_envs: 1
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
