@@ -38,9 +38,9 @@ own amplitude and phase with :class:`DisturbanceRows`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
-from collections.abc import Sequence
 from types import ModuleType
 from typing import Any, Literal
 
@@ -425,12 +425,12 @@ def step(
     of_s: tuple[Any, Any] | None = None
     at_once = xp is np and np.size(theta) * len(offsets) <= NODES_AT_ONCE
     if at_once:
-        if rows and isinstance(offsets[0], float):
-            of_s = (
-                _node_column([math.cos(f * s) for s in offsets]),
-                _node_column([math.sin(f * s) for s in offsets]),
-            )
-        nodes = [(_node_column(offsets), _node_column(weights))]
+        if isinstance(offsets[0], float):  # the period's nodes, or all scaled by one duration
+            s_column, w_column, of_s = _node_columns(tuple(offsets), tuple(weights), f)
+            of_s = of_s if rows else None
+        else:  # per-row durations: (K, N) nodes
+            s_column, w_column = np.array(offsets), np.array(weights)
+        nodes = [(s_column, w_column)]
 
     sum_x: Any = 0.0
     sum_y: Any = 0.0
@@ -474,7 +474,22 @@ def step(
     return x + sum_x, y + sum_y, theta_new, v_new, omega_new
 
 
-def _node_column(values: Sequence[Any]) -> NDArray[np.float64]:
-    """Per-node floats as a (K, 1) column, or per-node (N,) arrays as a (K, N) array."""
-    column = np.array(values, dtype=np.float64)
-    return column[:, None] if column.ndim == 1 else column
+@functools.lru_cache(maxsize=64)
+def _node_columns(
+    offsets: tuple[float, ...], weights: tuple[float, ...], frequency: float
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], tuple[NDArray[np.float64], NDArray[np.float64]]
+]:
+    """(K, 1) columns of the nodes' offsets, their weights and (cos, sin) of f s, for
+    :func:`step`'s one pass; the same for every step of a quadrature, so made once (read-only:
+    they are shared). The cosines and sines are math's, as the node loop computes them."""
+    columns = (
+        list(offsets),
+        list(weights),
+        [math.cos(frequency * s) for s in offsets],
+        [math.sin(frequency * s) for s in offsets],
+    )
+    s_column, w_column, cos_fs, sin_fs = (np.array(c, dtype=np.float64)[:, None] for c in columns)
+    for column in (s_column, w_column, cos_fs, sin_fs):
+        column.flags.writeable = False
+    return s_column, w_column, (cos_fs, sin_fs)
